@@ -1,0 +1,5 @@
+import sys
+
+from citf_cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the ``citf`` console script, one module each."""

@@ -1,0 +1,53 @@
+"""The ``citf`` console script.
+
+Each subcommand lives in its own module under :mod:`citf_cli.commands` and exposes
+``register(subparsers)``; modules are discovered, so adding a command adds one file.
+Heavy imports (torch, pandas, fastapi) happen inside the command's handler, so
+``citf --help`` stays fast.
+
+Errors a user can fix raise :class:`CliError`: one line on stderr, exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from collections.abc import Sequence
+
+from citf_cli import commands
+from citf_cli.errors import CliError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every discovered subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="citf",
+        description="CITF trajectory prediction: features, data, training, evaluation, serving.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv``, run the chosen command and return its exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code = args.handler(args)
+    except CliError as exc:
+        print(f"citf {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"citf {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
