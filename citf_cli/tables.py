@@ -1,0 +1,93 @@
+"""Reading and writing CSV/Parquet tables for the CLI, with one-line errors.
+
+pandas is imported lazily: it belongs to the ``data`` extra, and ``citf --help`` should
+not pay for it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from citf_cli.errors import CliError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def _pandas() -> object:
+    try:
+        import pandas
+    except ImportError as exc:  # pragma: no cover - depends on the installed extras
+        raise CliError("this command needs the 'data' extra: pip install 'citf[data]'") from exc
+    return pandas
+
+
+def table_format(path: Path) -> str:
+    """'csv' or 'parquet' from the file extension."""
+    suffix = path.suffix.lower()
+    if suffix in {".csv", ".txt"}:
+        return "csv"
+    if suffix in {".parquet", ".pq"}:
+        return "parquet"
+    raise CliError(f"{path}: unknown table format {suffix!r} (use .csv or .parquet)")
+
+
+def read_table(path: Path, columns: Sequence[str]) -> pd.DataFrame:
+    """The table at ``path`` (CSV or Parquet), checked to have ``columns``."""
+    pd = _pandas()
+    fmt = table_format(path)
+    if not path.is_file():
+        raise CliError(f"{path}: no such file")
+    try:
+        df = pd.read_csv(path) if fmt == "csv" else pd.read_parquet(path)  # type: ignore[attr-defined]
+    except Exception as exc:  # any parser failure is a bad file, reported in one line
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise CliError(f"{path}: cannot read {fmt}: {first}") from exc
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise CliError(f"{path}: missing column(s) {', '.join(missing)}")
+    return df
+
+
+def numeric_column(df: pd.DataFrame, name: str, path: Path) -> np.ndarray:
+    """Column ``name`` as finite float64, or a CliError naming the first bad row."""
+    pd = _pandas()
+    values = pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=np.float64)  # type: ignore[attr-defined]
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        row = int(bad[0])
+        raw = df[name].iloc[row]
+        kind = "non-numeric" if isinstance(raw, str) and np.isnan(values[row]) else "NaN or infinite"
+        raise CliError(f"{path}: {kind} value {raw!r} in column {name!r} at data row {row + 1}")
+    return values
+
+
+@contextlib.contextmanager
+def atomic_output(path: Path) -> Iterator[Path]:
+    """A temporary path beside ``path``, renamed onto it only if the block succeeds."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def write_table(df: pd.DataFrame, path: Path) -> None:
+    """Write ``df`` as CSV or Parquet (by extension), atomically."""
+    fmt = table_format(path)
+    with atomic_output(path) as tmp:
+        if fmt == "csv":
+            df.to_csv(tmp, index=False)
+        else:
+            df.to_parquet(tmp, index=False)
