@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``citf features``."""
     import pandas as pd
 
-    from citf_core.features import OUTPUT_COLUMNS, FeatureConfig, compute_table_features
+    from citf_core.features import OUTPUT_COLUMNS, FeatureConfig
 
     table_format(args.out)
     try:
@@ -90,7 +90,9 @@ def _compute(
     from tqdm import tqdm
 
     from citf_core.features import compute_table_features
+    from citf_core.runtime import limit_blas_threads
 
+    limit_blas_threads(1)
     pos = np.stack([cols["x"], cols["y"]], axis=1)
     vel = np.stack([cols["vx"], cols["vy"]], axis=1)
     acc = np.stack([cols["ax"], cols["ay"]], axis=1)

@@ -40,10 +40,11 @@ def scene_centralities(adjacency: np.ndarray, distance_m: np.ndarray) -> Central
     n = adjacency.shape[0]
     closeness, eigenvector, betweenness = np.zeros(n), np.zeros(n), np.zeros(n)
     power, katz = np.ones(n), np.ones(n)
-    active = np.flatnonzero(adjacency.any(axis=1))
-    if active.size:
-        adj = adjacency[np.ix_(active, active)]
-        weights = np.where(adj, distance_m[np.ix_(active, active)], 0.0)
+    has_edge = adjacency.any(axis=1)
+    active = np.flatnonzero(has_edge) if not has_edge.all() else slice(None)
+    if has_edge.any():
+        adj = adjacency[np.ix_(active, active)] if isinstance(active, np.ndarray) else adjacency
+        weights = np.where(adj, distance_m[np.ix_(active, active)] if adj is not adjacency else distance_m, 0.0)
         # A masked input skips scipy's slow dense validation; symmetric, so "directed" is
         # only a cheaper code path with the same result.
         paths = floyd_warshall(np.ma.MaskedArray(weights, mask=~adj), directed=True)
@@ -78,29 +79,27 @@ def _betweenness(
     idx = np.arange(m)
     on_path[idx, idx, :] = False  # v == s
     on_path[:, idx, idx] = False  # v == t
-    sigma = _path_counts(paths, weights, adj, on_path)
-    if sigma is None:
-        through = on_path.sum(axis=(0, 2), dtype=np.float64)
+    # count[v, t]: sources s whose shortest path to t passes v. Every reachable (s, t)
+    # has at least one last hop (u, t) on a tight edge; exactly one for all pairs means no
+    # two shortest paths tie, and then sigma is 1 wherever a path exists.
+    count = on_path.sum(axis=0)
+    tight = adj & (weights <= paths * (1.0 + TIE_RTOL))
+    pairs = np.isfinite(paths).sum() - m
+    if int((count * tight).sum()) + int(tight.sum()) == pairs:
+        through = count.sum(axis=1).astype(np.float64)
     else:
+        sigma = _path_counts(m, tight, on_path)
         share = sigma[:, :, None] * sigma[None, :, :] / np.where(sigma > 0, sigma, 1.0)[:, None, :]
         through = np.where(on_path, share, 0.0).sum(axis=(0, 2))
     return through / ((n_total - 1) * (n_total - 2))
 
 
-def _path_counts(
-    paths: np.ndarray, weights: np.ndarray, adj: np.ndarray, on_path: np.ndarray
-) -> np.ndarray | None:
-    """sigma[s, t], the number of shortest s-t paths, or None when every count is 0 or 1.
+def _path_counts(m: int, tight: np.ndarray, on_path: np.ndarray) -> np.ndarray:
+    """sigma[s, t], the number of shortest s-t paths, propagated hop by hop.
 
-    The last edge (u, t) of a shortest s-t path is "tight" (w_ut == D[u,t]) and u is s or
-    an interior vertex, so the number of predecessors of t from s is a tensor contraction;
-    only when some count exceeds one (exact ties) are the counts propagated hop by hop.
+    The last edge (u, t) of a shortest s-t path is tight (w_ut == D[u,t]) with u = s or u
+    interior, so sigma[s, t] = sum over such u of sigma[s, u].
     """
-    tight = adj & (weights <= paths * (1.0 + TIE_RTOL))
-    preds = (on_path & tight[None, :, :]).sum(axis=1) + tight
-    if preds.max(initial=0) <= 1:
-        return None
-    m = paths.shape[0]
     sigma = np.eye(m)
     step = (on_path | np.eye(m, dtype=bool)[:, :, None]) & tight[None, :, :]
     for _ in range(m):

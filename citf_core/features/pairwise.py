@@ -34,15 +34,13 @@ class PairwiseSafety:
     distance_m: FloatArray
 
 
-def _check_coincident(distance_m: FloatArray, ids: Sequence[object], frame: int) -> None:
-    n = distance_m.shape[0]
-    zero = distance_m == 0.0
-    zero[np.diag_indices(n)] = False
-    if zero.any():
+def _check_coincident(dist_sq: FloatArray, ids: Sequence[object], frame: int) -> None:
+    n = dist_sq.shape[0]
+    if np.count_nonzero(dist_sq == 0.0) > n:  # more zeros than the diagonal
+        zero = dist_sq == 0.0
+        np.fill_diagonal(zero, False)
         i, j = np.argwhere(zero)[0]
-        raise ValueError(
-            f"coincident vehicles {ids[i]} and {ids[j]} at frame {frame} (distance 0)"
-        )
+        raise ValueError(f"coincident vehicles {ids[i]} and {ids[j]} at frame {frame} (distance 0)")
 
 
 def _diff(values: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -51,11 +49,11 @@ def _diff(values: FloatArray) -> tuple[FloatArray, FloatArray]:
     return x[:, None] - x[None, :], y[:, None] - y[None, :]
 
 
-def _exp_rate(num: FloatArray, den_sq: FloatArray, eps: float) -> FloatArray:
-    """exp(-q) where q = num / den_sq > 0, else 0; q = 0 when den_sq <= eps."""
-    safe = den_sq > eps
-    q = np.where(safe, num / np.where(safe, den_sq, 1.0), 0.0)
-    return np.where(q > 0.0, np.exp(-np.maximum(q, 0.0)), 0.0)
+def _min_ratio(num: FloatArray, den: FloatArray, mask: np.ndarray) -> FloatArray:
+    """(N,) min over j of num/den where mask, +inf where a row has none."""
+    ratio = np.full(num.shape, np.inf)
+    np.divide(num, den, out=ratio, where=mask)
+    return ratio.min(axis=1, initial=np.inf)
 
 
 def pairwise_safety(
@@ -75,19 +73,20 @@ def pairwise_safety(
     dx, dy = _diff(pos_m)
     dvx, dvy = _diff(vel_mps)
     dax, day = _diff(acc_mps2)
-    dist = np.sqrt(dx * dx + dy * dy)
-    _check_coincident(dist, ids, frame)
+    dist_sq = dx * dx + dy * dy
+    _check_coincident(dist_sq, ids, frame)
+    dist = np.sqrt(dist_sq)
     adjacency = dist <= config.graph_radius_m
     np.fill_diagonal(adjacency, False)
-    pv = dx * dvx + dy * dvy
+    pv = dx * dvx + dy * dvy  # dp . dv: negative while closing in
     pa = dx * dax + dy * day
-    safe_dist = np.where(adjacency, dist, 1.0)
-    d_rate = pv / safe_dist
-    approaching = adjacency & (d_rate < 0.0)
-    ttc_pair = np.where(approaching, -safe_dist / np.where(approaching, d_rate, -1.0), np.inf)
-    ttc = np.minimum(config.ttc_max_s, ttc_pair.min(axis=1, initial=np.inf))
-    r = _exp_rate(-pv, dvx * dvx + dvy * dvy, config.eps)
-    r_dot = _exp_rate(-pa, dax * dax + day * day, config.eps)
-    srp = np.where(adjacency, r, 0.0).max(axis=1, initial=0.0)
-    drv = np.where(adjacency, r_dot, 0.0).max(axis=1, initial=0.0)
+    closing = adjacency & (pv < 0.0)
+    # TTC_ij = -d / (pv / d) = -d^2 / pv, finite only while closing in.
+    ttc = np.minimum(config.ttc_max_s, _min_ratio(-dist_sq, pv, closing))
+    # R = exp(-q) is largest where q is smallest, and q > 0 exactly where dp . dv < 0, so
+    # srp = exp(-min q) over the neighbours with q > 0 (exp(-inf) = 0 when there is none).
+    dv_sq = dvx * dvx + dvy * dvy
+    srp = np.exp(-_min_ratio(-pv, dv_sq, closing & (dv_sq > config.eps)))
+    da_sq = dax * dax + day * day
+    drv = np.exp(-_min_ratio(-pa, da_sq, adjacency & (pa < 0.0) & (da_sq > config.eps)))
     return PairwiseSafety(ttc, srp, drv, adjacency, dist)
