@@ -37,19 +37,26 @@ def highway_scene(n: int, frames: int, seed: int = 0) -> tuple[np.ndarray, ...]:
     x = x0[None] + speed[None] * t + rng.normal(0, 0.3, (frames, n))
     y = 3.7 * lanes[None] + rng.normal(0, 0.2, (frames, n))
     pos = np.stack([x, y], axis=-1)
-    vel = np.stack([speed[None] + rng.normal(0, 0.5, (frames, n)), rng.normal(0, 0.2, (frames, n))], -1)
+    vel = np.stack(
+        [speed[None] + rng.normal(0, 0.5, (frames, n)), rng.normal(0, 0.2, (frames, n))], -1
+    )
     acc = rng.normal(0, 0.5, (frames, n, 2))
     return pos, vel, acc
 
 
-def networkx_frame(pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: FeatureConfig) -> None:
+def networkx_frame(
+    pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: FeatureConfig
+) -> None:
     """One frame of the reference: numpy safety, then the NetworkX centralities."""
     n = pos.shape[0]
     safety = pairwise_safety(pos, vel, acc, config, list(range(n)), 0)
     g = nx.Graph()
     g.add_nodes_from(range(n))
     i, j = np.nonzero(np.triu(safety.adjacency))
-    g.add_edges_from((a, b, {"dist": safety.distance_m[a, b]}) for a, b in zip(i.tolist(), j.tolist(), strict=True))
+    g.add_edges_from(
+        (a, b, {"dist": safety.distance_m[a, b]})
+        for a, b in zip(i.tolist(), j.tolist(), strict=True)
+    )
     nx.closeness_centrality(g, distance="dist")
     nx.betweenness_centrality(g, weight="dist", normalized=True)
     nx.subgraph_centrality(g)
@@ -60,7 +67,9 @@ def networkx_frame(pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: Fe
             nx.eigenvector_centrality_numpy(g.subgraph(comp))
 
 
-def time_incremental(pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: FeatureConfig) -> list[float]:
+def time_incremental(
+    pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: FeatureConfig
+) -> list[float]:
     state = IncrementalFeatures(config, DT_S)
     ids = list(range(pos.shape[1]))
     times = []
@@ -76,11 +85,15 @@ def time_batch(pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: Featur
     frame = np.repeat(np.arange(f), n)
     ids = np.tile(np.arange(n), f)
     start = time.perf_counter()
-    compute_table_features(frame, ids, pos.reshape(-1, 2), vel.reshape(-1, 2), acc.reshape(-1, 2), DT_S, config)
+    compute_table_features(
+        frame, ids, pos.reshape(-1, 2), vel.reshape(-1, 2), acc.reshape(-1, 2), DT_S, config
+    )
     return (time.perf_counter() - start) / f
 
 
-def time_networkx(pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: FeatureConfig, frames: int) -> float:
+def time_networkx(
+    pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, config: FeatureConfig, frames: int
+) -> float:
     start = time.perf_counter()
     for k in range(frames):
         networkx_frame(pos[k], vel[k], acc[k], config)
@@ -94,19 +107,30 @@ def main() -> None:
     args = parser.parse_args()
     limit_blas_threads(1)
     config = FeatureConfig()
-    print(f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-          f"numpy {np.__version__}, networkx {nx.__version__}, {args.frames} frames at {DT_S} s")
-    print("| vehicles | edges/frame | incremental ms/frame (median) | batch ms/frame | networkx ms/frame | networkx / incremental |")
+    print(
+        f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
+        f"numpy {np.__version__}, networkx {nx.__version__}, {args.frames} frames at {DT_S} s"
+    )
+    print(
+        "| vehicles | edges/frame | incremental ms/frame (median) | batch ms/frame"
+        " | networkx ms/frame | networkx / incremental |"
+    )
     print("|---:|---:|---:|---:|---:|---:|")
     for n in args.sizes:
         pos, vel, acc = highway_scene(n, args.frames)
-        edges = np.mean([pairwise_safety(p, v, a, config, list(range(n)), 0).adjacency.sum() / 2
-                         for p, v, a in zip(pos, vel, acc, strict=True)])
+        edges = np.mean(
+            [
+                pairwise_safety(p, v, a, config, list(range(n)), 0).adjacency.sum() / 2
+                for p, v, a in zip(pos, vel, acc, strict=True)
+            ]
+        )
         time_incremental(pos[:5], vel[:5], acc[:5], config)  # warm-up
         inc = statistics.median(time_incremental(pos, vel, acc, config))
         batch = time_batch(pos, vel, acc, config)
         ref = time_networkx(pos, vel, acc, config, min(args.frames, 20))
-        print(f"| {n} | {edges:.0f} | {inc * 1e3:.3f} | {batch * 1e3:.3f} | {ref * 1e3:.2f} | {ref / inc:.0f}x |")
+        cells = [f"{n}", f"{edges:.0f}", f"{inc * 1e3:.3f}", f"{batch * 1e3:.3f}"]
+        cells += [f"{ref * 1e3:.2f}", f"{ref / inc:.0f}x"]
+        print("| " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -64,9 +64,18 @@ def numeric_column(df: pd.DataFrame, name: str, path: Path) -> np.ndarray:
     if bad.size:
         row = int(bad[0])
         raw = df[name].iloc[row]
-        kind = "non-numeric" if isinstance(raw, str) and np.isnan(values[row]) else "NaN or infinite"
-        raise CliError(f"{path}: {kind} value {raw!r} in column {name!r} at data row {row + 1}")
+        kind = (
+            "non-numeric" if isinstance(raw, str) and np.isnan(values[row]) else "NaN or infinite"
+        )
+        shown = repr(raw) if isinstance(raw, str) else str(raw)
+        raise CliError(f"{path}: {kind} value {shown} in column {name!r} at {where(df, row)}")
     return values
+
+
+def where(df: pd.DataFrame, row: int) -> str:
+    """'data row N (t=..., vehicle_id=...)' for a 0-based row, naming what the table has."""
+    context = [f"{c}={df[c].iloc[row]}" for c in ("t", "vehicle_id") if c in df.columns]
+    return f"data row {row + 1}" + (f" ({', '.join(context)})" if context else "")
 
 
 @contextlib.contextmanager

@@ -85,7 +85,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _compute(
-    frame: np.ndarray, ids: np.ndarray, cols: dict[str, np.ndarray], dt: float, config: Any, path: Path
+    frame: np.ndarray,
+    ids: np.ndarray,
+    cols: dict[str, np.ndarray],
+    dt: float,
+    config: Any,
+    path: Path,
 ) -> np.ndarray:
     from tqdm import tqdm
 

@@ -22,7 +22,7 @@ from citf_core.features.window import (
     window_values,
 )
 
-ProgressFn = Callable[[int], None]
+ProgressFn = Callable[[int], object]
 
 
 def compute_table_features(
@@ -50,7 +50,9 @@ def compute_table_features(
     veh = np.unique(np.asarray(vehicle_id), return_inverse=True)[1].reshape(-1)
     by_vehicle = np.lexsort((frame, veh))
     _check_unique(frame, veh, by_vehicle, np.asarray(vehicle_id))
-    values = _all_frame_values(frame, np.asarray(vehicle_id), pos_m, vel_mps, acc_mps2, config, progress)
+    values = _all_frame_values(
+        frame, np.asarray(vehicle_id), pos_m, vel_mps, acc_mps2, config, progress
+    )
     terms = instant_terms(values.ttc_s, values.n_neighbors, config, spec)
     raw = np.stack([terms.critical, terms.tit_fixed, terms.degree], axis=1)
     sums = _window_sums(frame, veh, by_vehicle, raw, spec.frames)
@@ -83,7 +85,9 @@ def _all_frame_values(
     order = np.argsort(frame, kind="stable")
     bounds = np.flatnonzero(np.diff(frame[order])) + 1
     for rows in np.split(order, bounds) if n else []:
-        fv = frame_values(ids[rows], pos_m[rows], vel_mps[rows], acc_mps2[rows], int(frame[rows[0]]), config)
+        fv = frame_values(
+            ids[rows], pos_m[rows], vel_mps[rows], acc_mps2[rows], int(frame[rows[0]]), config
+        )
         for name in out:
             out[name][rows] = getattr(fv, name)
         if progress is not None:

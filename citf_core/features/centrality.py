@@ -5,14 +5,16 @@ it within 1e-6 by the tests. Shortest paths come from scipy's C Floyd–Warshall
 dense linear algebra on the non-isolated vehicles only (isolated vehicles have known values:
 closeness 0, eigenvector 0, betweenness 0, power 1, katz 1).
 
-Two vehicles' shortest paths tie when their lengths agree within ``TIE_RTOL`` (relative, far below any physical difference);
-NetworkX compares float sums exactly, which splits exactly collinear vehicles (common in
-simulated lanes) or not depending on rounding. A tolerance makes the result stable.
+Two shortest paths tie when their lengths agree within ``TIE_RTOL`` (relative, far below
+any physical difference); NetworkX compares float sums exactly, which splits exactly
+collinear vehicles (common in simulated lanes) or not depending on rounding. A tolerance
+makes the result stable.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.sparse.csgraph import floyd_warshall
@@ -41,10 +43,12 @@ def scene_centralities(adjacency: np.ndarray, distance_m: np.ndarray) -> Central
     closeness, eigenvector, betweenness = np.zeros(n), np.zeros(n), np.zeros(n)
     power, katz = np.ones(n), np.ones(n)
     has_edge = adjacency.any(axis=1)
-    active = np.flatnonzero(has_edge) if not has_edge.all() else slice(None)
     if has_edge.any():
-        adj = adjacency[np.ix_(active, active)] if isinstance(active, np.ndarray) else adjacency
-        weights = np.where(adj, distance_m[np.ix_(active, active)] if adj is not adjacency else distance_m, 0.0)
+        # Most frames have no isolated vehicle: skip the copies then.
+        active: Any = slice(None) if has_edge.all() else np.flatnonzero(has_edge)
+        sub = np.ix_(active, active) if isinstance(active, np.ndarray) else (active, active)
+        adj = adjacency[sub]
+        weights = np.where(adj, distance_m[sub], 0.0)
         # A masked input skips scipy's slow dense validation; symmetric, so "directed" is
         # only a cheaper code path with the same result.
         paths = floyd_warshall(np.ma.MaskedArray(weights, mask=~adj), directed=True)

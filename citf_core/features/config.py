@@ -12,9 +12,7 @@ FEATURE_SCHEMA_VERSION = 1
 
 SAFETY_NAMES = ("ttc", "tet", "tit", "srp", "drv")
 CENTRALITY_NAMES = ("degree", "closeness", "eigenvector", "betweenness", "power", "katz")
-BEHAVIOUR_NAMES = tuple(
-    f"{kind}_{c}" for kind in ("bmi", "bti", "bci") for c in CENTRALITY_NAMES
-)
+BEHAVIOUR_NAMES = tuple(f"{kind}_{c}" for kind in ("bmi", "bti", "bci") for c in CENTRALITY_NAMES)
 FEATURE_NAMES = SAFETY_NAMES + BEHAVIOUR_NAMES  # 23 values per vehicle per frame
 OUTPUT_COLUMNS = ("frame", "vehicle_id", *FEATURE_NAMES)  # the 25 columns of `citf features`
 
@@ -40,7 +38,7 @@ class FeatureConfig:
         """W: frames m with t_k - window_s <= t_m <= t_k are k-W .. k."""
         if not math.isfinite(dt_s) or dt_s <= 0:
             raise ValueError(f"dt_s must be a positive finite number, got {dt_s!r}")
-        return int(math.floor(self.window_s / dt_s + 1e-9))
+        return math.floor(self.window_s / dt_s + 1e-9)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able record of the configuration (for manifests)."""

@@ -92,7 +92,9 @@ class IncrementalFeatures:
         Raises ValueError (state unchanged) on a frame not after the last one, duplicate
         ids, non-finite or mis-shaped input, or coincident vehicles.
         """
-        pos_m, vel_mps, acc_mps2 = (np.asarray(a, dtype=np.float64) for a in (pos_m, vel_mps, acc_mps2))
+        pos_m, vel_mps, acc_mps2 = (
+            np.asarray(a, dtype=np.float64) for a in (pos_m, vel_mps, acc_mps2)
+        )
         self._check_step(frame, ids, pos_m, vel_mps, acc_mps2)
         values = frame_values(ids, pos_m, vel_mps, acc_mps2, frame, self.config)
         terms = instant_terms(values.ttc_s, values.n_neighbors, self.config, self.spec)
@@ -172,7 +174,9 @@ class IncrementalFeatures:
         s = self._slots
         has1 = s.f_last[rows] == frame - 1
         has2 = has1 & (s.f_prev[rows] == frame - 2)
-        behaviour = behaviour_criteria(c0, s.c_last[rows], s.c_prev[rows], has1, has2, self.spec.dt_s)
+        behaviour = behaviour_criteria(
+            c0, s.c_last[rows], s.c_prev[rows], has1, has2, self.spec.dt_s
+        )
         s.c_prev[rows], s.f_prev[rows] = s.c_last[rows], s.f_last[rows]
         s.c_last[rows], s.f_last[rows] = c0, frame
         return behaviour

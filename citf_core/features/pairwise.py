@@ -34,7 +34,7 @@ class PairwiseSafety:
     distance_m: FloatArray
 
 
-def _check_coincident(dist_sq: FloatArray, ids: Sequence[object], frame: int) -> None:
+def _check_coincident(dist_sq: FloatArray, ids: Sequence[object] | np.ndarray, frame: int) -> None:
     n = dist_sq.shape[0]
     if np.count_nonzero(dist_sq == 0.0) > n:  # more zeros than the diagonal
         zero = dist_sq == 0.0
@@ -61,7 +61,7 @@ def pairwise_safety(
     vel_mps: FloatArray,
     acc_mps2: FloatArray,
     config: FeatureConfig,
-    ids: Sequence[object],
+    ids: Sequence[object] | np.ndarray,
     frame: int,
 ) -> PairwiseSafety:
     """TTC, SRP and DRV per vehicle, and the r-neighbourhood graph, for one frame.

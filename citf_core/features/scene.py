@@ -40,7 +40,7 @@ class FrameValues:
 
 
 def frame_values(
-    ids: Sequence[object],
+    ids: Sequence[object] | np.ndarray,
     pos_m: np.ndarray,
     vel_mps: np.ndarray,
     acc_mps2: np.ndarray,

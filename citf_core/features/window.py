@@ -33,7 +33,7 @@ class WindowSpec:
         frames = config.window_frames(dt_s)
         # (W + 1) terms of at most TTC* each must stay below 2^62.
         bound = math.log2((frames + 1) * config.ttc_star_s)
-        return WindowSpec(dt_s, frames, min(52, int(math.floor(62 - bound)) - 1))
+        return WindowSpec(dt_s, frames, min(52, math.floor(62 - bound) - 1))
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,6 @@ def assert_matches_reference(
     ref_map = reference_features(rows, dt_s, dataclasses.asdict(config))
     ref = np.array([ref_map[(r[0], r[1])] for r in rows]).reshape(-1, len(FEATURE_NAMES))
     scale = np.abs(ref[:, 5:11]).max(axis=0, initial=1.0) if len(rows) else np.ones(6)
-    atol = np.concatenate(
-        [np.full(11, 1e-12), 1e-9 * scale / dt_s, 1e-9 * scale / dt_s**2]
-    )
+    atol = np.concatenate([np.full(11, 1e-12), 1e-9 * scale / dt_s, 1e-9 * scale / dt_s**2])
     for j, name in enumerate(FEATURE_NAMES):
         np.testing.assert_allclose(got[:, j], ref[:, j], rtol=RTOL, atol=atol[j], err_msg=name)

@@ -40,7 +40,7 @@ def _eigenvector(g: nx.Graph) -> dict[int, float]:
             continue
         nodes = sorted(comp)
         a = nx.to_numpy_array(g.subgraph(nodes), nodelist=nodes, weight=None)
-        vals, vecs = np.linalg.eigh(a)
+        _, vecs = np.linalg.eigh(a)
         v = vecs[:, -1] * np.sign(vecs[:, -1].sum())
         v = v / np.linalg.norm(v)
         out.update({n: abs(float(x)) for n, x in zip(nodes, v, strict=True)})
@@ -85,35 +85,43 @@ def _frame(rows: list[Row], cfg: dict[str, float]) -> dict[int, dict[str, float]
     return out
 
 
-def reference_features(rows: list[Row], dt_s: float, cfg: dict[str, float]) -> dict[tuple[int, int], list[float]]:
+def reference_features(
+    rows: list[Row], dt_s: float, cfg: dict[str, float]
+) -> dict[tuple[int, int], list[float]]:
     """{(frame, id): 23 features in FEATURE_NAMES order} for a list of table rows."""
     frames: dict[int, list[Row]] = defaultdict(list)
     for r in rows:
         frames[r[0]].append(r)
     per = {k: _frame(v, cfg) for k, v in frames.items()}
-    w = int(math.floor(cfg["window_s"] / dt_s + 1e-9))
+    w = math.floor(cfg["window_s"] / dt_s + 1e-9)
     star = cfg["ttc_star_s"]
     result = {}
+
+    def cent(m: int, vid: int, name: str) -> float:
+        if name != "degree":
+            return per[m][vid][name]
+        present = [n for n in range(m - w, m + 1) if n in per and vid in per[n]]
+        return float(sum(per[n][vid]["nb"] for n in present))
+
     for k, vehicles in per.items():
         for vid, vals in vehicles.items():
             window = [per[m][vid] for m in range(k - w, k + 1) if m in per and vid in per[m]]
             tet = dt_s * sum(1 for x in window if x["ttc"] <= star)
             tit = dt_s * sum(star - x["ttc"] for x in window if x["ttc"] <= star)
 
-            def cent(m: int, name: str) -> float:
-                if name != "degree":
-                    return per[m][vid][name]
-                return float(
-                    sum(per[n][vid]["nb"] for n in range(m - w, m + 1) if n in per and vid in per[n])
-                )
-
             has1 = (k - 1) in per and vid in per[k - 1]
             has2 = has1 and (k - 2) in per and vid in per[k - 2]
-            feats = {"ttc": vals["ttc"], "tet": tet, "tit": tit, "srp": vals["srp"], "drv": vals["drv"]}
+            feats = {
+                "ttc": vals["ttc"],
+                "tet": tet,
+                "tit": tit,
+                "srp": vals["srp"],
+                "drv": vals["drv"],
+            }
             for name in ("degree", "closeness", "eigenvector", "betweenness", "power", "katz"):
-                c0 = cent(k, name)
-                c1 = cent(k - 1, name) if has1 else 0.0
-                c2 = cent(k - 2, name) if has2 else 0.0
+                c0 = cent(k, vid, name)
+                c1 = cent(k - 1, vid, name) if has1 else 0.0
+                c2 = cent(k - 2, vid, name) if has2 else 0.0
                 feats[f"bmi_{name}"] = abs(c0)
                 feats[f"bti_{name}"] = abs((c0 - c1) / dt_s) if has1 else 0.0
                 feats[f"bci_{name}"] = abs((c0 - 2 * c1 + c2) / dt_s**2) if has2 else 0.0

@@ -23,8 +23,16 @@ def random_tracks(
                 continue
             x = x0 + speed * k * dt_s + rng.normal(0, 0.5)
             rows.append(
-                (k, vid, x, y0 + rng.normal(0, 0.3), speed + rng.normal(), rng.normal(0, 0.5),
-                 rng.normal(), rng.normal(0, 0.3))
+                (
+                    k,
+                    vid,
+                    x,
+                    y0 + rng.normal(0, 0.3),
+                    speed + rng.normal(),
+                    rng.normal(0, 0.5),
+                    rng.normal(),
+                    rng.normal(0, 0.3),
+                )
             )
     return rows
 

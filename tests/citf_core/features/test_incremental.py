@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from citf_core.features import FEATURE_NAMES, FeatureConfig, IncrementalFeatures, compute_table_features
+from citf_core.features import (
+    FEATURE_NAMES,
+    FeatureConfig,
+    IncrementalFeatures,
+    compute_table_features,
+)
 from tests.citf_core.features.scenes import as_arrays, random_tracks
 
 DT = 0.2
@@ -32,7 +37,10 @@ BAD_STEPS = {
 @pytest.mark.parametrize("bad", list(BAD_STEPS))
 def test_rejected_step_leaves_the_state_unchanged(bad: str) -> None:
     frames = _frames(random_tracks(5, n_vehicles=8, p_missing=0.0))
-    clean, dirty = IncrementalFeatures(FeatureConfig(), DT), IncrementalFeatures(FeatureConfig(), DT)
+    clean, dirty = (
+        IncrementalFeatures(FeatureConfig(), DT),
+        IncrementalFeatures(FeatureConfig(), DT),
+    )
     for k, step in enumerate(frames):
         expected = clean.step(*step)
         if k == 10:
