@@ -1,0 +1,175 @@
+"""``citf data``: convert native data sets to the canonical table, and generate SUMO data.
+
+Each sub-subcommand is one ``_add_<name>`` function that registers its parser and
+handler, so adding one (``samples``) is adding one function to ``SUBCOMMANDS``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from citf_cli.errors import CliError
+
+FORMATS = ("ngsim", "highd", "commonroad", "sumo")
+TABLE_SUFFIXES = (".parquet", ".csv")
+
+
+def register(subparsers: Any) -> None:
+    """Add ``data`` and its sub-subcommands to the top-level parser."""
+    parser = subparsers.add_parser(
+        "data", help="convert and generate trajectory data", description=__doc__
+    )
+    sub = parser.add_subparsers(dest="data_command", metavar="SUBCOMMAND")
+    sub.required = True
+    for add in SUBCOMMANDS:
+        add(sub)
+
+
+def _add_convert(sub: Any) -> None:
+    p = sub.add_parser("convert", help="convert a native data set to the canonical table")
+    # Checked in the handler, not by argparse `choices`, so a bad value is a one-line error.
+    p.add_argument("--format", required=True, help=f"input format: {', '.join(FORMATS)}")
+    p.add_argument("input", type=Path, metavar="INPUT", help="file (or CommonRoad folder)")
+    p.add_argument("--out", type=Path, required=True, help="output table, .parquet or .csv")
+    p.add_argument("--hz", type=float, default=None, help="resample to this rate (e.g. 10)")
+    p.add_argument("--sumo-vtypes", type=Path, default=None, help="SUMO XML with the vTypes")
+    p.add_argument("--sumo-net", type=Path, default=None, help="SUMO net for lane ids")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(handler=_run_convert)
+
+
+def _make_source(args: argparse.Namespace) -> Any:
+    progress = not args.no_progress
+    if args.format == "ngsim":
+        from citf_core.data.sources.ngsim import NgsimSource
+
+        return NgsimSource(progress=progress)
+    if args.format == "highd":
+        from citf_core.data.sources.highd import HighdSource
+
+        return HighdSource(progress=progress)
+    if args.format == "commonroad":
+        from citf_core.data.sources.commonroad import CommonRoadSource
+
+        return CommonRoadSource(progress=progress)
+    from citf_core.data.sources.sumo_fcd import (
+        SumoFcdSource,
+        lane_ids_from_net,
+        read_vtype_sizes,
+    )
+
+    sizes = read_vtype_sizes(args.sumo_vtypes) if args.sumo_vtypes else None
+    lanes = lane_ids_from_net(args.sumo_net) if args.sumo_net else None
+    return SumoFcdSource(sizes, lanes, progress=progress)
+
+
+def _run_convert(args: argparse.Namespace) -> int:
+    if args.format not in FORMATS:
+        raise CliError(f"unknown format {args.format!r} (choose from {', '.join(FORMATS)})")
+    if not args.input.exists():
+        raise CliError(f"input not found: {args.input}")
+    _check_table_path(args.out)
+    if args.hz is not None and not args.hz > 0:
+        raise CliError(f"--hz must be positive, got {args.hz}")
+    from tqdm import tqdm
+
+    from citf_core.data.resample import resample_track_table
+    from citf_core.data.sources.base import MIN_TRACK_ROWS
+    from citf_core.data.writer import TrackTableWriter
+
+    def write(writer: TrackTableWriter) -> None:
+        source = _user_errors(lambda: _make_source(args))
+        bar = tqdm(desc="rows written", unit="rows", file=sys.stderr, disable=args.no_progress)
+        for chunk in source.iter_tables(args.input):
+            writer.write(resample_track_table(chunk, args.hz) if args.hz else chunk)
+            bar.update(len(chunk))
+        bar.close()
+        if writer.rows == 0:
+            raise CliError(f"{args.input}: no track with {MIN_TRACK_ROWS} or more samples")
+        print(
+            f"wrote {writer.rows} rows to {args.out} ({source.report.summary()})", file=sys.stderr
+        )
+
+    _write_atomically(args.out, write)
+    return 0
+
+
+def _add_sumo(sub: Any) -> None:
+    p = sub.add_parser("sumo", help="simulate highway traffic with SUMO into the table")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--minutes", type=float, required=True, help="simulated minutes")
+    p.add_argument("--seed", type=int, required=True, help="seed of demand and SUMO")
+    p.add_argument("--flow", type=float, default=4800.0, help="main-road demand, veh/h")
+    p.add_argument("--ramp-flow", type=float, default=900.0, help="on-ramp demand, veh/h")
+    p.add_argument("--noise-m", type=float, default=0.0, help="std of position noise, m")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(handler=_run_sumo)
+
+
+def _run_sumo(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from citf_core.data.stats import table_stats
+    from citf_core.data.sumo.config import SumoScenarioConfig
+    from citf_core.data.sumo.runner import generate_sumo_dataset
+    from citf_core.data.table import read_track_table
+
+    config = _user_errors(
+        lambda: SumoScenarioConfig(
+            minutes=args.minutes, seed=args.seed, flow_veh_per_h=args.flow,
+            ramp_flow_veh_per_h=args.ramp_flow, noise_m=args.noise_m,
+        )
+    )  # fmt: skip
+    bar = tqdm(desc="rows written", unit="rows", file=sys.stderr, disable=args.no_progress)
+    try:
+        result = generate_sumo_dataset(config, args.out, progress=bar.update)
+    except RuntimeError as exc:
+        raise CliError(str(exc)) from exc
+    finally:
+        bar.close()
+    print(f"wrote {result.table_path} and {result.config_path}")
+    for line in table_stats(read_track_table(result.table_path)).lines():
+        print(f"  {line}")
+    return 0
+
+
+def _check_table_path(path: Path) -> None:
+    if path.suffix.lower() not in TABLE_SUFFIXES:
+        raise CliError(f"--out must end in .parquet or .csv, got {path.name!r}")
+    if not path.parent.exists():
+        raise CliError(f"output folder does not exist: {path.parent}")
+
+
+def _user_errors(make: Callable[[], Any]) -> Any:
+    try:
+        return make()
+    except (ValueError, OSError) as exc:
+        raise CliError(_one_line(exc)) from exc
+
+
+def _write_atomically(out: Path, write: Callable[[Any], None]) -> None:
+    """Run ``write`` on a writer for a temporary file, renamed to ``out`` only on success."""
+    from citf_core.data.writer import TrackTableWriter
+
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")
+    try:
+        with TrackTableWriter(partial) as writer:
+            try:
+                write(writer)
+            except (ValueError, OSError, KeyError) as exc:
+                raise CliError(_one_line(exc)) from exc
+        partial.replace(out)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (_add_convert, _add_sumo)

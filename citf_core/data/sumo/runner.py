@@ -1,0 +1,143 @@
+"""Run one SUMO scenario and write it as a canonical table plus its exact configuration.
+
+``DIR/tracks.parquet`` is the canonical table; ``DIR/config.json`` holds the scenario
+configuration, the SUMO version, the exact commands and counts; ``DIR/sumo/`` keeps the
+network, the routes and SUMO's log, so the run can be repeated by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from citf_core.data.kinematics import fill_derived_kinematics
+from citf_core.data.sources.sumo_fcd import SumoFcdSource
+from citf_core.data.sumo.binaries import sumo_binary, sumo_env, sumo_version
+from citf_core.data.sumo.config import SumoScenarioConfig
+from citf_core.data.sumo.demand import write_routes
+from citf_core.data.sumo.network import build_network, lane_ids
+from citf_core.data.writer import TrackTableWriter
+
+RECORDING = "sumo_highway"
+
+
+@dataclass(frozen=True)
+class SumoRunResult:
+    """Where a run wrote its table and configuration, and what it holds."""
+
+    table_path: Path
+    config_path: Path
+    rows: int
+    vehicles: int
+    sumo_wall_s: float
+
+
+def sumo_command(config: SumoScenarioConfig, net: Path, routes: Path, fcd: Path) -> list[str]:
+    """The ``sumo`` command line: 10 Hz sublane simulation writing Parquet FCD."""
+    return [
+        sumo_binary("sumo"), "--net-file", str(net), "--route-files", str(routes),
+        "--begin", "0", "--end", f"{config.minutes * 60.0:g}",
+        "--step-length", f"{config.step_s:g}", "--seed", str(config.seed),
+        # Sublane model: lane changes move laterally at <= maxSpeedLat, not in one jump.
+        "--lateral-resolution", f"{config.lateral_resolution_m:g}",
+        "--default.speeddev", "0",  # spread comes from each vType's speedFactor
+        "--fcd-output", str(fcd), "--output.format", "parquet",
+        "--fcd-output.acceleration", "--precision", "3",
+        "--no-step-log", "true", "--duration-log.statistics", "true",
+    ]  # fmt: skip
+
+
+def generate_sumo_dataset(
+    config: SumoScenarioConfig, out_dir: Path, progress: Callable[[int], object] | None = None
+) -> SumoRunResult:
+    """Build the network, draw the demand, run SUMO and write ``out_dir/tracks.parquet``.
+
+    ``progress`` is called with the number of rows written after each chunk.
+    """
+    out_dir = Path(out_dir)
+    work = out_dir / "sumo"
+    work.mkdir(parents=True, exist_ok=True)
+    net, netconvert_cmd = build_network(work)
+    routes = work / "highway.rou.xml"
+    n_departures = write_routes(config, routes)
+    with tempfile.TemporaryDirectory(prefix="citf-sumo-") as tmp:
+        fcd = Path(tmp) / "fcd.parquet"
+        cmd = sumo_command(config, net, routes, fcd)
+        start = time.perf_counter()
+        with (work / "sumo.log").open("w") as log:
+            done = subprocess.run(cmd, env=sumo_env(), stdout=log, stderr=subprocess.STDOUT)
+        sumo_wall_s = time.perf_counter() - start
+        if done.returncode != 0:
+            raise RuntimeError(f"sumo exited with {done.returncode}; see {work / 'sumo.log'}")
+        table = out_dir / "tracks.parquet"
+        source, rows = _convert(config, fcd, table, progress)
+    result = SumoRunResult(
+        table, out_dir / "config.json", rows, source.report.tracks, round(sumo_wall_s, 2)
+    )
+    _write_config(config, result, [netconvert_cmd, cmd], n_departures, source)
+    return result
+
+
+def _convert(
+    config: SumoScenarioConfig,
+    fcd: Path,
+    table: Path,
+    progress: Callable[[int], object] | None,
+) -> tuple[SumoFcdSource, int]:
+    sizes = {d.name: (d.length_m, d.width_m) for d in config.driver_types}
+    source = SumoFcdSource(sizes, lane_ids(), recording=RECORDING)
+    rng = np.random.default_rng([config.seed, 1])  # a stream apart from the demand's
+    partial = table.with_name(f"{table.stem}.partial{table.suffix}")
+    with TrackTableWriter(partial) as writer:
+        for chunk in source.iter_tables(fcd):
+            writer.write(add_position_noise(chunk, config.noise_m, config.step_s, rng))
+            if progress is not None:
+                progress(len(chunk))
+    partial.replace(table)
+    return source, writer.rows
+
+
+def add_position_noise(
+    df: pd.DataFrame, noise_m: float, dt_s: float, rng: np.random.Generator
+) -> pd.DataFrame:
+    """``df`` with i.i.d. Gaussian noise of std ``noise_m`` on x and y (no copy at 0).
+
+    With noise the kinematics are re-derived from the noisy positions by the shared rule,
+    as a real sensor pipeline would, instead of keeping SUMO's exact values.
+    """
+    if noise_m == 0:
+        return df
+    noisy = df.copy()
+    noisy["x"] = df["x"].to_numpy() + rng.normal(0.0, noise_m, len(df))
+    noisy["y"] = df["y"].to_numpy() + rng.normal(0.0, noise_m, len(df))
+    return fill_derived_kinematics(noisy, dt_s)
+
+
+def _write_config(
+    config: SumoScenarioConfig,
+    result: SumoRunResult,
+    commands: list[list[str]],
+    n_departures: int,
+    source: SumoFcdSource,
+) -> None:
+    payload = {
+        "config": asdict(config),
+        "sumo_version": sumo_version(),
+        "commands": commands,
+        "recording": RECORDING,
+        "departures": n_departures,
+        "rows": result.rows,
+        "vehicles": result.vehicles,
+        "conversion": asdict(source.report),
+        "sumo_wall_s": result.sumo_wall_s,
+        "lane_ids": lane_ids(),
+    }
+    result.config_path.write_text(json.dumps(payload, indent=2, sort_keys=True) + "\n")
