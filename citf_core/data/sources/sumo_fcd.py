@@ -19,7 +19,7 @@ Conventions (see ``docs/data.md``):
   in the map are ``<NA>``.
 
 Streaming: FCD is written time step by time step, so a vehicle missing from the latest
-time step read so far has finished; finished tracks are converted and yielded, and only
+complete time step read so far has finished; finished tracks are converted and yielded, and only
 the vehicles still driving are kept in memory.
 """
 
@@ -95,15 +95,15 @@ class SumoFcdSource(TrackSource):
         path = Path(path)
         recording = self.recording or path.stem
         pending = pd.DataFrame()
+        t_prev = -np.inf
         for batch in _read_batches(path, self.batch_rows):
+            t_prev = _check_time_order(batch, t_prev, self.report.rows_in, path)
             batch = batch.dropna(subset=["vehicle_id"])  # empty time steps have no vehicle
             self.report.rows_in += len(batch)
             pending = pd.concat([pending, batch], ignore_index=True) if len(pending) else batch
             if len(pending) == 0:
                 continue
-            t_last = pending["timestep_time"].max()
-            alive = set(pending.loc[pending["timestep_time"] == t_last, "vehicle_id"])
-            done = ~pending["vehicle_id"].isin(alive)
+            done = _finished(pending)
             if done.any():
                 yield self._convert(pending.loc[done], recording)
                 pending = pending.loc[~done].reset_index(drop=True)
@@ -162,6 +162,31 @@ class SumoFcdSource(TrackSource):
         numbers = self._next_number + np.arange(int(new.sum()), dtype=np.int64)
         self._next_number += len(numbers)
         return numbers[np.cumsum(new) - 1]
+
+
+def _check_time_order(batch: pd.DataFrame, t_prev: float, offset: int, path: Path) -> float:
+    """The batch's last time; raises if time goes backwards (the streaming relies on it)."""
+    t = np.r_[t_prev, batch["timestep_time"].to_numpy(dtype=np.float64)]
+    back = np.flatnonzero(np.diff(t) < 0)
+    if len(back):
+        raise ValueError(
+            f"{path}: time goes backwards at data row {offset + int(back[0])} "
+            f"({t[back[0]]} s then {t[back[0] + 1]} s); SUMO FCD must be in time order"
+        )
+    return float(t[-1])
+
+
+def _finished(pending: pd.DataFrame) -> pd.Series:
+    """Rows of vehicles that are missing from the last *complete* time step read.
+
+    A batch may end inside a time step, so the latest step is not trusted; a vehicle
+    whose last row is before the step before it has left the network.
+    """
+    times = np.unique(pending["timestep_time"].to_numpy())
+    if len(times) < 2:
+        return pd.Series(False, index=pending.index)
+    last_seen = pending.groupby("vehicle_id")["timestep_time"].transform("max")
+    return last_seen < times[-2]
 
 
 def _derive_acceleration(df: pd.DataFrame) -> pd.DataFrame:
