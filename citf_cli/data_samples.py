@@ -1,0 +1,109 @@
+"""``citf data samples``: training / evaluation samples from canonical track tables."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from citf_cli.errors import CliError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def add_samples(sub: Any) -> None:
+    """Register ``citf data samples``."""
+    p = sub.add_parser(
+        "samples",
+        help="cut canonical tables into model samples (3 s history, 5 s future at 5 Hz)",
+        description=(
+            "Resample canonical track tables to the model grid, compute the spec features "
+            "over each whole scene, and write sharded samples (target-centric inputs of the "
+            "target and its nearest neighbours, the future, maneuver labels) per split, "
+            "with a manifest of the configuration and the counts."
+        ),
+    )
+    p.add_argument("inputs", type=Path, nargs="+", metavar="INPUT", help="canonical tables")
+    p.add_argument("--out", type=Path, required=True, help="output folder (replaced)")
+    p.add_argument("--stride", type=int, default=5, help="grid steps between windows")
+    p.add_argument("--max-neighbors", type=int, default=8, help="K neighbours per target")
+    p.add_argument("--split-by", default="track", help="track (default) or recording")
+    p.add_argument("--group-regex", default=None, help="recording group = first capture group")
+    p.add_argument("--val-groups", default="", help="comma-separated groups for val")
+    p.add_argument("--test-groups", default="", help="comma-separated groups for test")
+    p.add_argument("--fraction", type=float, default=1.0, help="keep this share of training")
+    p.add_argument("--drop-frames", type=int, default=None, help="missing-data set: 3, 5 or 8")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(handler=run_samples)
+
+
+def _recordings(paths: list[Path]) -> Iterator[tuple[str, pd.DataFrame]]:
+    from citf_core.data.table import read_track_table
+
+    for path in paths:
+        try:
+            df = read_track_table(path)
+        except (ValueError, OSError) as exc:
+            raise CliError(f"{path}: {' '.join(str(exc).split())}") from exc
+        if df.empty:
+            raise CliError(f"{path}: the table has no rows")
+        for name, part in df.groupby("recording", sort=True):
+            yield str(name), part
+
+
+def run_samples(args: argparse.Namespace) -> int:
+    """Handler of ``citf data samples``."""
+    from tqdm import tqdm
+
+    from citf_core.features import FeatureConfig
+    from citf_core.runtime import limit_blas_threads
+    from citf_core.sampling import SamplerConfig
+    from citf_core.sampling.missing import DROP_CHOICES
+    from citf_core.sampling.pipeline import SplitRule, write_samples
+
+    if args.drop_frames is not None and args.drop_frames not in DROP_CHOICES:
+        raise CliError(f"--drop-frames must be one of {DROP_CHOICES}, got {args.drop_frames}")
+    if args.stride < 1:
+        raise CliError(f"--stride must be at least 1, got {args.stride}")
+    for path in args.inputs:
+        if not path.is_file():
+            raise CliError(f"{path}: no such file")
+    try:
+        sampler = SamplerConfig(max_neighbors=args.max_neighbors)
+        rule = SplitRule(
+            by=args.split_by,
+            group_regex=args.group_regex,
+            val_groups=tuple(g for g in args.val_groups.split(",") if g),
+            test_groups=tuple(g for g in args.test_groups.split(",") if g),
+            fraction=args.fraction,
+        )
+    except (ValueError, TypeError) as exc:
+        raise CliError(str(exc)) from exc
+    limit_blas_threads(1)
+    partial = args.out.with_name(f".{args.out.name}.partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    try:
+        with tqdm(unit="recording", disable=args.no_progress, delay=2.0, desc="samples") as bar:
+            manifest = write_samples(
+                _recordings(args.inputs),
+                partial,
+                sampler,
+                FeatureConfig(),
+                rule,
+                stride=args.stride,
+                drop_frames=args.drop_frames,
+                progress=bar.update,
+            )
+    except ValueError as exc:
+        raise CliError(" ".join(str(exc).split())) from exc
+    finally:
+        if not (partial / "manifest.json").exists():
+            shutil.rmtree(partial, ignore_errors=True)
+    shutil.rmtree(args.out, ignore_errors=True)
+    partial.rename(args.out)
+    counts = ", ".join(f"{k} {v}" for k, v in manifest["counts"].items())
+    print(f"wrote {sum(manifest['counts'].values())} samples to {args.out} ({counts})")
+    return 0

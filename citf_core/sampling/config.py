@@ -1,0 +1,56 @@
+"""Configuration of the window sampler shared by the sample maker and the service."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    """How a scene becomes model inputs: grid, window lengths, neighbours, labels.
+
+    dt_s: the model's time grid (5 Hz). history_steps: H grid points up to and including
+    the current time (16 = 3 s). future_steps: F points after it (25 = 5 s).
+    max_neighbors: K nearest vehicles within neighbor_radius_m at the current time.
+    heading_min_speed_mps: below this the target frame's heading comes from the last
+    displacement (or the given heading) instead of the velocity.
+    maneuver_window_s, lateral_threshold_m: a lateral maneuver is a lane change (or a
+    lateral displacement of at least the threshold) within +-maneuver_window_s.
+    brake_ratio, accelerate_ratio: thresholds on v_future / v_history.
+    """
+
+    dt_s: float = 0.2
+    history_steps: int = 16
+    future_steps: int = 25
+    max_neighbors: int = 8
+    neighbor_radius_m: float = 50.0
+    heading_min_speed_mps: float = 1.0
+    maneuver_window_s: float = 4.0
+    lateral_threshold_m: float = 1.8
+    brake_ratio: float = 0.8
+    accelerate_ratio: float = 1.25
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        if self.history_steps < 3:
+            raise ValueError("history_steps must be at least 3 (velocity and acceleration)")
+        if self.brake_ratio >= self.accelerate_ratio:
+            raise ValueError("brake_ratio must be below accelerate_ratio")
+
+    @property
+    def history_s(self) -> float:
+        """Time covered by the history, current step included: (H - 1) * dt."""
+        return (self.history_steps - 1) * self.dt_s
+
+    @property
+    def maneuver_steps(self) -> int:
+        """Grid steps of the +- maneuver window."""
+        return round(self.maneuver_window_s / self.dt_s)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able record of the configuration (for manifests)."""
+        return asdict(self)

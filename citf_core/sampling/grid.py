@@ -1,0 +1,47 @@
+"""Resampling observations onto the model's time grid ``t = k * dt``.
+
+One function does it for both users: the sample maker passes a whole track, the service
+passes its last observation and the new one. Grid points are interpolated linearly inside
+the interval (t_a, t_b] that holds them, so both give the same numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# A grid point this fraction of a step outside a track's ends still counts as inside, so
+# rounding in time stamps (0.1 s is not exact in binary) does not lose end points.
+EDGE_TOL = 1e-6
+
+
+def grid_range(t_first_s: float, t_last_s: float, dt_s: float) -> tuple[int, int]:
+    """First and last grid index k (inclusive) with k * dt inside [t_first, t_last]."""
+    return (
+        math.ceil(t_first_s / dt_s - EDGE_TOL),
+        math.floor(t_last_s / dt_s + EDGE_TOL),
+    )
+
+
+def resample(
+    t_s: np.ndarray, values: np.ndarray, dt_s: float, k_after: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Grid indices and linearly interpolated values of one track.
+
+    t_s: (T,) strictly increasing times. values: (T, C). Returns k (G,) int64 and (G, C)
+    values at t = k * dt for every grid point inside the track (after ``k_after`` when
+    given, which is how the service extends a track by one observation).
+    """
+    k0, k1 = grid_range(float(t_s[0]), float(t_s[-1]), dt_s)
+    if k_after is not None:
+        k0 = max(k0, k_after + 1)
+    k = np.arange(k0, k1 + 1, dtype=np.int64)
+    if k.size == 0:
+        return k, np.zeros((0, values.shape[1]))
+    g = k * dt_s
+    if t_s.size == 1:
+        return k, np.repeat(values[:1], k.size, axis=0)
+    j = np.clip(np.searchsorted(t_s, g, side="left") - 1, 0, t_s.size - 2)
+    w = np.clip((g - t_s[j]) / (t_s[j + 1] - t_s[j]), 0.0, 1.0)[:, None]
+    return k, values[j] + w * (values[j + 1] - values[j])

@@ -1,0 +1,66 @@
+"""Maneuver labels (3 lateral x 3 longitudinal) of a target at its current step.
+
+Lateral: a lane change within +-maneuver_window_s where lane ids are known (as in the
+NGSIM preprocessing of CS-LSTM), otherwise a lateral displacement of at least
+lateral_threshold_m in the target frame within that window. The direction (left = +y of
+the target frame) always comes from the displacement, so no source's lane numbering
+convention matters. Longitudinal: v_future / v_history, the mean speeds over the future
+(up to 5 s) and the history (3 s): below brake_ratio brake, above accelerate_ratio
+accelerate, else constant; a vehicle slow in both windows keeps constant speed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
+from citf_core.sampling.config import SamplerConfig
+
+KEEP, LEFT, RIGHT = (LATERAL_MANEUVERS.index(n) for n in ("keep", "left", "right"))
+CONSTANT, BRAKE, ACCELERATE = (
+    LONGITUDINAL_MANEUVERS.index(n) for n in ("constant", "brake", "accelerate")
+)
+SLOW_MPS = 0.5  # below this in both windows a vehicle is standing, not braking
+
+
+def lateral_label(lateral_m: np.ndarray, lane: np.ndarray, now: int, config: SamplerConfig) -> int:
+    """Index into LATERAL_MANEUVERS for one track.
+
+    lateral_m: (T,) the track's lateral offset in the target frame at each step (0 now).
+    lane: (T,) lane ids as float, NaN where unknown. now: the current step index.
+    """
+    m = config.maneuver_steps
+    lb, ub = max(now - m, 0), min(now + m, lateral_m.size - 1)
+    future, past = lateral_m[ub] - lateral_m[now], lateral_m[now] - lateral_m[lb]
+    lanes = lane[[lb, now, ub]]
+    if np.isfinite(lanes).all():
+        if lanes[2] != lanes[1]:
+            return LEFT if future > 0 else RIGHT
+        if lanes[1] != lanes[0]:
+            return LEFT if past > 0 else RIGHT
+        return KEEP
+    shift = future if abs(future) >= abs(past) else past
+    if abs(shift) < config.lateral_threshold_m:
+        return KEEP
+    return LEFT if shift > 0 else RIGHT
+
+
+def longitudinal_label(xy_m: np.ndarray, now: int, config: SamplerConfig) -> int:
+    """Index into LONGITUDINAL_MANEUVERS for one track with positions xy_m (T, 2).
+
+    The history must hold history_steps points up to ``now``; the future may be short.
+    """
+    start = now - (config.history_steps - 1)
+    end = min(now + config.future_steps, xy_m.shape[0] - 1)
+    if start < 0 or end <= now:
+        raise ValueError("a longitudinal label needs the full history and one future point")
+    v_hist = np.linalg.norm(xy_m[now] - xy_m[start]) / config.history_s
+    v_fut = np.linalg.norm(xy_m[end] - xy_m[now]) / ((end - now) * config.dt_s)
+    if max(v_hist, v_fut) < SLOW_MPS:
+        return CONSTANT
+    ratio = v_fut / max(v_hist, 1e-9)
+    if ratio < config.brake_ratio:
+        return BRAKE
+    if ratio > config.accelerate_ratio:
+        return ACCELERATE
+    return CONSTANT

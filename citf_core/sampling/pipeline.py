@@ -1,0 +1,181 @@
+"""``citf data samples``: canonical track tables -> sharded samples with a manifest."""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
+from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.sampling.config import SamplerConfig
+from citf_core.sampling.maker import SampleSet, make_samples
+from citf_core.sampling.missing import drop_and_refill
+from citf_core.sampling.recording import grid_recording
+from citf_core.sampling.shards import SPLITS, ShardWriter, keep_fraction, sample_arrays, split_of
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+SAMPLES_SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SplitRule:
+    """How samples are assigned to train / val / test.
+
+    by: "track" (a vehicle track of a recording is never in two splits) or "recording".
+    group_regex: for "recording", the group key is the first capture group of this regex
+    on the recording name (e.g. ``US101-(\\d+)_`` keeps scenes of one number together).
+    val_groups / test_groups: explicit group keys (else a deterministic hash, 70/10/20).
+    fraction: keep this share of the training samples (the limited-data experiment).
+    """
+
+    by: str = "track"
+    group_regex: str | None = None
+    val_groups: tuple[str, ...] = ()
+    test_groups: tuple[str, ...] = ()
+    fraction: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.by not in ("track", "recording"):
+            raise ValueError(f"split must be 'track' or 'recording', got {self.by!r}")
+        if not 0 < self.fraction <= 1:
+            raise ValueError(f"fraction must be in (0, 1], got {self.fraction}")
+        if self.group_regex is not None:
+            re.compile(self.group_regex)
+
+    def group(self, recording: str) -> str:
+        if self.group_regex is None:
+            return recording
+        match = re.search(self.group_regex, recording)
+        if match is None:
+            raise ValueError(
+                f"recording {recording!r} does not match --group-regex {self.group_regex!r}"
+            )
+        return match.group(1) if match.groups() else match.group(0)
+
+    def split(self, recording: str, vehicle_id: int) -> str:
+        """The split of one track: explicit groups first, else a hash of group or track."""
+        group = self.group(recording)
+        if group in self.test_groups:
+            return "test"
+        if group in self.val_groups:
+            return "val"
+        if self.val_groups or self.test_groups:
+            return "train"
+        return split_of(group if self.by == "recording" else f"{recording}/{vehicle_id}")
+
+
+@dataclass
+class _Counts:
+    samples: dict[str, int] = field(default_factory=lambda: dict.fromkeys(SPLITS, 0))
+    lateral: dict[str, list[int]] = field(default_factory=lambda: {s: [0, 0, 0] for s in SPLITS})
+    longitudinal: dict[str, list[int]] = field(
+        default_factory=lambda: {s: [0, 0, 0] for s in SPLITS}
+    )
+    recordings: list[str] = field(default_factory=list)
+
+    def add(self, split: str, lat: np.ndarray, lon: np.ndarray) -> None:
+        self.samples[split] += int(lat.size)
+        for i, n in enumerate(np.bincount(lat, minlength=3)):
+            self.lateral[split][i] += int(n)
+        for i, n in enumerate(np.bincount(lon, minlength=3)):
+            self.longitudinal[split][i] += int(n)
+
+
+def write_samples(
+    recordings: Iterable[tuple[str, pd.DataFrame]],
+    out_dir: Path,
+    sampler: SamplerConfig,
+    features: FeatureConfig,
+    rule: SplitRule,
+    stride: int = 5,
+    drop_frames: int | None = None,
+    progress: Callable[[int], object] | None = None,
+) -> dict[str, Any]:
+    """Write shards under ``out_dir/<split>/`` and ``out_dir/manifest.json``; return it."""
+    writers = {s: ShardWriter(out_dir, s) for s in SPLITS}
+    counts = _Counts()
+    for name, df in recordings:
+        counts.recordings.append(name)
+        rec = grid_recording(
+            name,
+            df["t"].to_numpy(np.float64),
+            df["vehicle_id"].to_numpy(np.int64),
+            df[["x", "y", "vx", "vy", "ax", "ay"]].to_numpy(np.float64),
+            df["heading"].to_numpy(np.float64),
+            df["lane_id"].astype("Float64").to_numpy(np.float64, na_value=np.nan),
+            sampler.dt_s,
+        )
+        for samples in make_samples(rec, sampler, features, stride=stride):
+            _route(samples, rule, writers, counts, drop_frames, sampler.dt_s)
+        if progress is not None:
+            progress(1)
+    for w in writers.values():
+        w.flush()
+    manifest = _manifest(sampler, features, rule, stride, drop_frames, counts)
+    (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def _route(
+    samples: SampleSet,
+    rule: SplitRule,
+    writers: dict[str, ShardWriter],
+    counts: _Counts,
+    drop_frames: int | None,
+    dt_s: float,
+) -> None:
+    if drop_frames:
+        samples = SampleSet(
+            **{**samples.__dict__, "inputs": drop_and_refill(samples.inputs, drop_frames, dt_s)}
+        )
+    arrays = sample_arrays(samples)
+    splits = np.array([rule.split(samples.recording, int(v)) for v in samples.vehicle_id])
+    if rule.fraction < 1:
+        keys = [
+            f"{samples.recording}/{v}/{t:.3f}"
+            for v, t in zip(samples.vehicle_id, samples.t_s, strict=True)
+        ]
+        dropped = np.array([not keep_fraction(k, rule.fraction) for k in keys])
+        splits[(splits == "train") & dropped] = ""
+    for split in SPLITS:
+        sel = splits == split
+        if sel.any():
+            writers[split].add({k: v[sel] for k, v in arrays.items()})
+            counts.add(split, samples.lateral[sel], samples.longitudinal[sel])
+
+
+def _manifest(
+    sampler: SamplerConfig,
+    features: FeatureConfig,
+    rule: SplitRule,
+    stride: int,
+    drop_frames: int | None,
+    counts: _Counts,
+) -> dict[str, Any]:
+    return {
+        "samples_schema_version": SAMPLES_SCHEMA_VERSION,
+        "feature_schema_version": FEATURE_SCHEMA_VERSION,
+        "features": features.to_dict(),
+        "sampler": sampler.to_dict(),
+        "stride": stride,
+        "drop_frames": drop_frames,
+        "split": rule.__dict__
+        | {"val_groups": list(rule.val_groups), "test_groups": list(rule.test_groups)},
+        "recordings": counts.recordings,
+        "counts": counts.samples,
+        "lateral": {
+            s: dict(zip(LATERAL_MANEUVERS, c, strict=True)) for s, c in counts.lateral.items()
+        },
+        "longitudinal": {
+            s: dict(zip(LONGITUDINAL_MANEUVERS, c, strict=True))
+            for s, c in counts.longitudinal.items()
+        },
+    }
