@@ -1,0 +1,116 @@
+"""CITF: the paper's full model (section "Trajectory Prediction Model") and its ablations.
+
+Shapes: B targets, N agent slots (0 = target), H history steps, F future steps, M modes.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from citf_core.model.config import CITFConfig
+from citf_core.model.decoder import MultimodalDecoder
+from citf_core.model.inputs import check_inputs, step_validity, zero_invalid
+from citf_core.model.layers import mlp
+from citf_core.model.leanformer import Leanformer, MeanPoolInteraction
+from citf_core.model.normalization import InputNormalizer, Normalization
+from citf_core.model.prediction import PredictionTensors
+from citf_core.model.priority import PriorityEncoder, priority_inputs
+from citf_core.model.safety import BehaviourProfiling, SafetyAssessment
+
+
+class CITF(nn.Module):
+    """Raw Batch tensors -> PredictionTensors (mu (B, M, F, 2), sigma, rho, probabilities)."""
+
+    def __init__(self, config: CITFConfig, normalization: Normalization | None = None) -> None:
+        super().__init__()
+        self.config = config
+        self.history_steps = config.history_steps
+        self.relative_priority = config.relative_priority
+        self.normalizer = InputNormalizer(normalization or Normalization())
+        c = config
+        self.safety = SafetyAssessment(c) if c.use_safety else None
+        self.behaviour = BehaviourProfiling(c) if c.use_behaviour else None
+        self.priority = PriorityEncoder(c)
+        self.embed_safety = mlp(c.encoder_dim, c.stream_dim) if c.use_safety else None
+        self.embed_behaviour = mlp(c.encoder_dim, c.stream_dim) if c.use_behaviour else None
+        self.embed_priority = mlp(c.encoder_dim, c.stream_dim)
+        q_streams = int(c.use_safety) + int(c.use_behaviour)
+        lean = c.use_interaction
+        self.gru_q = (
+            nn.GRU(q_streams * c.stream_dim, c.lean_dim, batch_first=True)
+            if lean and q_streams
+            else None
+        )
+        k_width = (1 + int(c.use_safety)) * c.stream_dim
+        self.gru_k = nn.GRU(k_width, c.lean_dim, batch_first=True) if lean else None
+        self.leanformer = Leanformer(c) if lean else None
+        self.pool = None if lean else MeanPoolInteraction(c)
+        self.decoder = MultimodalDecoder(c)
+
+    def _streams(
+        self, kinematics: Tensor, safety: Tensor, behaviour: Tensor, valid: Tensor
+    ) -> list[Tensor]:
+        """MLP-embedded [safety, behaviour,] priority streams, each (B, N, H, stream_dim)."""
+        streams: list[Tensor] = []
+        if self.safety is not None and self.embed_safety is not None:
+            o_safety = self.safety(safety, kinematics[..., 0:2], valid)
+            streams.append(self.embed_safety(o_safety))
+            if self.behaviour is not None and self.embed_behaviour is not None:
+                o_behaviour = self.behaviour(behaviour, o_safety, valid)
+                streams.append(self.embed_behaviour(o_behaviour))
+        pooled = priority_inputs(
+            self.normalizer.kinematics(kinematics), valid, self.relative_priority
+        )
+        streams.append(self.embed_priority(self.priority(zero_invalid(pooled, valid), valid)))
+        return streams
+
+    @staticmethod
+    def _per_agent(x: Tensor) -> Tensor:
+        """(B, N, H, C) -> (B * N, H, C) for the GRUs of eq. 34."""
+        return x.reshape(x.shape[0] * x.shape[1], x.shape[2], x.shape[3])
+
+    def _extra_tokens(self, streams: list[Tensor]) -> tuple[Tensor | None, Tensor | None]:
+        """L_q = GRU(safety ‖ behaviour), L_k = GRU(safety ‖ priority) of the target (eq. 34),
+        each (B, H, d_z) or None when its streams are ablated.
+
+        Eqs. 33-34 carry no agent index; they are computed for the target, the agent being
+        predicted, and added (eq. 33) to the query and key inputs of every agent's token at
+        the same step, so every key is read in the light of the target's own state. A GRU per
+        agent would cost about 3 ms of a 10 ms budget for 32 targets on 2 CPU cores.
+        """
+        l_q: Tensor | None = None
+        l_k: Tensor | None = None
+        if self.gru_q is not None:
+            l_q, _ = self.gru_q(torch.cat([s[:, 0] for s in streams[:-1]], dim=-1))
+        if self.gru_k is not None:
+            parts = [streams[0], streams[-1]] if len(streams) > 1 else streams
+            l_k, _ = self.gru_k(torch.cat([s[:, 0] for s in parts], dim=-1))
+        return l_q, l_k
+
+    def forward(
+        self,
+        kinematics: Tensor,
+        safety: Tensor,
+        behaviour: Tensor,
+        agent_mask: Tensor,
+        history_mask: Tensor,
+    ) -> PredictionTensors:
+        check_inputs(kinematics, safety, behaviour, self.history_steps)
+        valid = step_validity(agent_mask, history_mask)
+        raw_kin = zero_invalid(kinematics, valid)  # raw metres for the GCN's radius graph
+        streams = self._streams(
+            raw_kin,
+            zero_invalid(self.normalizer.safety(safety), valid),
+            zero_invalid(self.normalizer.behaviour(behaviour), valid),
+            valid,
+        )
+        tokens = torch.cat(streams, dim=-1)  # eq. 32: O, (B, N, H, d_z)
+        if self.leanformer is not None:
+            l_q, l_k = self._extra_tokens(streams)
+            o_bar = self.leanformer(tokens, l_q, l_k, valid, agent_mask)
+        elif self.pool is not None:
+            o_bar = self.pool(tokens, agent_mask)
+        else:
+            raise RuntimeError("CITF needs an interaction module or its Model D replacement")
+        return self.decoder(o_bar)

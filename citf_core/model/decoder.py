@@ -1,0 +1,68 @@
+"""Multimodal decoder (eqs. 39-40): Y = F_theta(F_theta(O_bar)), F_theta = ReLU(MLP(GN(LSTM))).
+
+Reading chosen for latency (see docs/model.md): the first F_theta runs over the n history
+tokens of O_bar and its last output summarises them; the second runs once over the F future
+steps (the summary repeated as input, CS-LSTM style) and a linear head maps every future
+step to all M modes at once. Running the LSTM separately per mode cost 14 of 17 ms for 30
+targets in a prototype on the 2-core CPU; this single pass costs under 2 ms.
+
+Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from citf_core.model.config import CITFConfig
+from citf_core.model.layers import TokenGroupNorm, gaussian_params, mlp, uniform_maneuvers
+from citf_core.model.prediction import PredictionTensors
+
+
+class FTheta(nn.Module):
+    """ReLU(MLP(GN(LSTM(x)))): (B, T, C_in) -> (B, T, d)."""
+
+    def __init__(self, in_dim: int, dim: int, groups: int) -> None:
+        super().__init__()
+        self.lstm = nn.LSTM(in_dim, dim, batch_first=True)
+        self.norm = TokenGroupNorm(groups, dim)
+        self.mlp = mlp(dim, dim)  # the MLP's own ReLU is the outer ReLU of eq. 40
+
+    def forward(self, x: Tensor) -> Tensor:
+        hidden, _ = self.lstm(x)
+        return self.mlp(self.norm(hidden))
+
+
+class MultimodalDecoder(nn.Module):
+    """O_bar (B, H, d_z) -> PredictionTensors with M = 9 (or 1 for ablation Model E)."""
+
+    def __init__(self, config: CITFConfig) -> None:
+        super().__init__()
+        d = config.decoder_dim
+        self.future_steps = config.future_steps
+        self.n_modes = config.n_modes
+        self.multimodal = config.multimodal
+        self.history = FTheta(config.lean_dim, d, config.decoder_groups)
+        self.future = FTheta(d, d, config.decoder_groups)
+        self.head = nn.Linear(d, self.n_modes * 5)
+        self.lateral = nn.Linear(d, 3) if config.multimodal else None
+        self.longitudinal = nn.Linear(d, 3) if config.multimodal else None
+
+    def _maneuvers(self, summary: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """(B, d) -> lateral (B, 3), longitudinal (B, 3), modes (B, M) = their product."""
+        if self.lateral is not None and self.longitudinal is not None:
+            lat = torch.softmax(self.lateral(summary), dim=-1)
+            lon = torch.softmax(self.longitudinal(summary), dim=-1)
+            # eq. 2's P(M) with M = (M_p, M_v) factorised; mode m = 3 * lateral + longitudinal
+            return lat, lon, (lat[:, :, None] * lon[:, None, :]).reshape(-1, 9)
+        lat, lon = uniform_maneuvers(summary.shape[0], summary)
+        return lat, lon, torch.ones_like(summary[:, :1])
+
+    def forward(self, o_bar: Tensor) -> PredictionTensors:
+        b = o_bar.shape[0]
+        summary = self.history(o_bar)[:, -1]  # (B, d)
+        steps = self.future(summary[:, None, :].expand(-1, self.future_steps, -1).contiguous())
+        raw = self.head(steps).reshape(b, self.future_steps, self.n_modes, 5).transpose(1, 2)
+        mu, sigma, rho = gaussian_params(raw)
+        lat, lon, modes = self._maneuvers(summary)
+        return PredictionTensors(mu, sigma, rho, modes, lat, lon)

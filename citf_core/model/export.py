@@ -1,0 +1,92 @@
+"""TorchScript export with a manifest, and the one loader that evaluation and the service use.
+
+Layout of an exported model directory ``models/NAME/``:
+    model.ts       ``torch.jit.script`` of the model: forward(kinematics, safety, behaviour,
+                   agent_mask, history_mask) on raw Batch tensors -> PredictionTensors
+    manifest.json  what the model expects and what it is (see :func:`build_manifest`)
+
+Everything is scripted (no tracing): every module, including the LSTMs and GRUs, compiles
+with ``torch.jit.script``, which keeps the data-dependent masking and the ablation branches.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
+from citf_core.features.config import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.model.params import count_parameters
+from citf_core.model.prediction import MODE_NAMES, SINGLE_MODE_NAMES
+from citf_core.model.registry import model_config, model_kind, model_normalization
+
+MANIFEST_FORMAT_VERSION = 1
+MODEL_FILE = "model.ts"
+MANIFEST_FILE = "manifest.json"
+# torch 2.13 deprecates TorchScript; it is still the format the service loads (no Python
+# model code needed at run time), so the warning is expected here and silenced narrowly.
+JIT_DEPRECATION = r"`torch\.jit\.(script|load)` is deprecated"
+
+
+def build_manifest(
+    model: nn.Module,
+    training_summary: dict[str, Any] | None = None,
+    metrics: dict[str, Any] | None = None,
+    feature_config: FeatureConfig | None = None,
+) -> dict[str, Any]:
+    """The JSON-able description of ``model`` that goes next to ``model.ts``."""
+    config = model_config(model)
+    stats = model_normalization(model)
+    n_modes = config.n_modes
+    return {
+        "format_version": MANIFEST_FORMAT_VERSION,
+        "model_kind": model_kind(model),
+        "model_config": config.to_dict(),
+        "parameter_count": count_parameters(model),
+        "feature_schema_version": FEATURE_SCHEMA_VERSION,
+        "feature_config": (feature_config or FeatureConfig()).to_dict(),
+        "dt_s": config.dt_s,
+        "history_steps": config.history_steps,
+        "future_steps": config.future_steps,
+        "n_modes": n_modes,
+        "mode_names": list(MODE_NAMES if n_modes == len(MODE_NAMES) else SINGLE_MODE_NAMES),
+        "lateral_maneuvers": list(LATERAL_MANEUVERS),
+        "longitudinal_maneuvers": list(LONGITUDINAL_MANEUVERS),
+        "normalization": None if stats is None else stats.to_dict(),
+        "training_summary": training_summary,
+        "metrics": metrics,
+        "torch_version": torch.__version__,
+    }
+
+
+def script_model(model: nn.Module) -> torch.jit.ScriptModule:
+    """``torch.jit.script`` of an eval-mode copy's graph (the model itself is not changed)."""
+    was_training = model.training
+    model.eval()
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=JIT_DEPRECATION, category=DeprecationWarning)
+            return torch.jit.script(model)
+    finally:
+        model.train(was_training)
+
+
+def export_model(
+    model: nn.Module,
+    out_dir: str | Path,
+    training_summary: dict[str, Any] | None = None,
+    metrics: dict[str, Any] | None = None,
+) -> Path:
+    """Write ``out_dir/model.ts`` and ``out_dir/manifest.json``; returns ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = build_manifest(model, training_summary, metrics)
+    script_model(model).save(str(out / MODEL_FILE))
+    # manifest last: a directory with a manifest always has the model it describes
+    (out / MANIFEST_FILE).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    return out

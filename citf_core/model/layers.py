@@ -1,0 +1,102 @@
+"""Small building blocks shared by the CITF modules and the LSTM baseline.
+
+Shapes use S = independent sequences (for example B * N agents), T = tokens, C = channels.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+from torch.nn import functional
+
+
+def key_bias(key_ok: Tensor, like: Tensor) -> Tensor:
+    """Additive attention mask: 0 where a key is kept, -1e9 where it is excluded.
+
+    Finite rather than -inf, so a row whose keys are all excluded (a padded agent) gives a
+    uniform softmax instead of NaN; that row's output is discarded downstream.
+    """
+    return torch.zeros(key_ok.shape, dtype=like.dtype, device=like.device).masked_fill(
+        ~key_ok, -1e9
+    )
+
+
+def mlp(in_dim: int, out_dim: int) -> nn.Sequential:
+    """phi_MLP: the paper describes it as "a fully connected layer"; Linear + ReLU."""
+    return nn.Sequential(nn.Linear(in_dim, out_dim), nn.ReLU())
+
+
+class GatedNorm(nn.Module):
+    """LN(MLP(GLU(alpha))), eqs. 14-15: (..., C_in) -> (..., C_out).
+
+    GLU(alpha) = (alpha W1 + b1) * sigmoid(alpha W2 + b2), one Linear producing both halves.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int) -> None:
+        super().__init__()
+        self.glu = nn.Linear(in_dim, 2 * in_dim)
+        self.mlp = mlp(in_dim, out_dim)
+        self.norm = nn.LayerNorm(out_dim)
+
+    def forward(self, alpha: Tensor) -> Tensor:
+        value, gate = self.glu(alpha).chunk(2, dim=-1)
+        return self.norm(self.mlp(value * torch.sigmoid(gate)))
+
+
+class MultiHeadAttention(nn.Module):
+    """Scaled dot-product attention with separate query, key and value inputs.
+
+    q_in (S, Tq, Cq), k_in (S, Tk, Ck), v_in (S, Tk, Cv), key_valid (S, Tk) bool
+    -> (S, Tq, dim). The concat-then-project output equals the paper's sum of heads
+    (alpha = sum_i head_i) when each head carries its block of the output projection.
+    """
+
+    def __init__(self, q_dim: int, k_dim: int, v_dim: int, dim: int, heads: int) -> None:
+        super().__init__()
+        self.heads = heads
+        self.head_dim = dim // heads
+        self.q = nn.Linear(q_dim, dim)
+        self.k = nn.Linear(k_dim, dim)
+        self.v = nn.Linear(v_dim, dim)
+        self.out = nn.Linear(dim, dim)
+
+    def _split(self, x: Tensor) -> Tensor:
+        s, t, _ = x.shape
+        return x.reshape(s, t, self.heads, self.head_dim).transpose(1, 2)
+
+    def forward(self, q_in: Tensor, k_in: Tensor, v_in: Tensor, key_valid: Tensor) -> Tensor:
+        q, k, v = self._split(self.q(q_in)), self._split(self.k(k_in)), self._split(self.v(v_in))
+        # the fused kernel: on 2 CPU cores it is several times faster than matmul-softmax-
+        # matmul for the many tiny (16 x 16) per-agent attention maps
+        bias = key_bias(key_valid[:, None, None, :], q)
+        mixed = functional.scaled_dot_product_attention(q, k, v, attn_mask=bias).transpose(1, 2)
+        return self.out(mixed.reshape(q_in.shape[0], q_in.shape[1], -1))
+
+
+class TokenGroupNorm(nn.Module):
+    """GroupNorm over the channels of every token: (S, T, C) -> (S, T, C)."""
+
+    def __init__(self, groups: int, channels: int) -> None:
+        super().__init__()
+        self.norm = nn.GroupNorm(groups, channels)
+
+    def forward(self, x: Tensor) -> Tensor:
+        s, t, c = x.shape
+        return self.norm(x.reshape(s * t, c)).reshape(s, t, c)
+
+
+def gaussian_params(raw: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """(..., 5) unconstrained -> mu (..., 2), sigma (..., 2) > 0, rho (...) in (-1, 1).
+
+    sigma = softplus + 1e-3 m rather than exp: exp of an untrained head overflows the NLL.
+    """
+    mu = raw[..., 0:2]
+    sigma = nn.functional.softplus(raw[..., 2:4]) + 1e-3
+    rho = torch.tanh(raw[..., 4]) * (1.0 - 1e-4)
+    return mu, sigma, rho
+
+
+def uniform_maneuvers(batch: int, like: Tensor) -> tuple[Tensor, Tensor]:
+    """(B, 3), (B, 3) uniform maneuver probabilities, for models that do not predict them."""
+    uniform = torch.full((batch, 3), 1.0 / 3.0, dtype=like.dtype, device=like.device)
+    return uniform, uniform.clone()

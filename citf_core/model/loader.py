@@ -1,0 +1,126 @@
+"""The one loader of exported models (evaluation and the service go through it).
+
+It refuses, with a ValueError naming the problem, a directory without a readable manifest
+or model, and a manifest whose feature schema version or feature configuration differs from
+the running code's: features computed differently from training would be silently wrong.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from citf_core.batch import Batch
+from citf_core.features.config import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.model.export import (
+    JIT_DEPRECATION,
+    MANIFEST_FILE,
+    MANIFEST_FORMAT_VERSION,
+    MODEL_FILE,
+)
+from citf_core.model.inputs import predict
+from citf_core.model.prediction import Prediction
+
+_REQUIRED = (
+    "format_version",
+    "model_kind",
+    "feature_schema_version",
+    "feature_config",
+    "history_steps",
+    "future_steps",
+    "dt_s",
+    "n_modes",
+    "mode_names",
+)
+
+
+@dataclass(frozen=True)
+class ExportedModel:
+    """A loaded TorchScript model and its manifest."""
+
+    module: torch.jit.ScriptModule
+    manifest: dict[str, Any]
+    path: Path
+
+    @property
+    def history_steps(self) -> int:
+        """H the model expects."""
+        return int(self.manifest["history_steps"])
+
+    @property
+    def mode_names(self) -> tuple[str, ...]:
+        """Names of the M output modes."""
+        return tuple(self.manifest["mode_names"])
+
+    def predict(self, batch: Batch) -> Prediction:
+        """Run the model on a Batch (no gradients)."""
+        if batch.kinematics.shape[2] != self.history_steps:
+            raise ValueError(
+                f"model expects {self.history_steps} history steps, got {batch.kinematics.shape[2]}"
+            )
+        with torch.no_grad():
+            return predict(self.module, batch)
+
+
+def read_manifest(path: Path) -> dict[str, Any]:
+    """Parse and structurally check ``path/manifest.json``."""
+    file = path / MANIFEST_FILE
+    if not file.is_file():
+        raise ValueError(f"{path}: no {MANIFEST_FILE} (is this an exported model directory?)")
+    try:
+        manifest = json.loads(file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{file}: corrupt manifest: {exc}") from exc
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{file}: corrupt manifest: not a JSON object")
+    missing = [key for key in _REQUIRED if key not in manifest]
+    if missing:
+        raise ValueError(f"{file}: manifest lacks {missing}")
+    if manifest["format_version"] != MANIFEST_FORMAT_VERSION:
+        raise ValueError(f"{file}: manifest format {manifest['format_version']} is not supported")
+    return manifest
+
+
+def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig) -> None:
+    """Raise ValueError unless the manifest's features are the running code's."""
+    if manifest["feature_schema_version"] != FEATURE_SCHEMA_VERSION:
+        raise ValueError(
+            f"model was exported with feature schema version {manifest['feature_schema_version']}, "
+            f"the running code computes version {FEATURE_SCHEMA_VERSION}; re-export or retrain it"
+        )
+    expected = feature_config.to_dict()
+    if manifest["feature_config"] != expected:
+        diff = sorted(
+            k
+            for k in set(expected) | set(manifest["feature_config"])
+            if manifest["feature_config"].get(k) != expected.get(k)
+        )
+        raise ValueError(
+            f"model was exported with a different feature configuration (differs in {diff}): "
+            f"manifest {manifest['feature_config']}, running {expected}"
+        )
+
+
+def load_exported(path: str | Path, feature_config: FeatureConfig | None = None) -> ExportedModel:
+    """Load ``path/model.ts`` after checking ``path/manifest.json`` against the running code."""
+    root = Path(path)
+    if not root.is_dir():
+        raise ValueError(f"exported model directory not found: {root}")
+    manifest = read_manifest(root)
+    check_compatible(manifest, feature_config or FeatureConfig())
+    model_file = root / MODEL_FILE
+    if not model_file.is_file():
+        raise ValueError(f"{root}: no {MODEL_FILE}")
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=JIT_DEPRECATION, category=DeprecationWarning)
+            module = torch.jit.load(str(model_file), map_location="cpu")
+    except Exception as exc:  # torch raises RuntimeError and others for a corrupt archive
+        raise ValueError(f"{model_file}: cannot load TorchScript model: {exc}") from exc
+    module.eval()
+    return ExportedModel(module=module, manifest=manifest, path=root)

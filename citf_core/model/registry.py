@@ -1,0 +1,62 @@
+"""Model kinds: the one place that maps a kind name to its config and module classes.
+
+Checkpoints and manifests record ``model_kind`` and the config as a dict; rebuilding goes
+through :func:`build_model`, so a checkpoint always carries everything needed to load it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from torch import nn
+
+from citf_core.model.citf import CITF
+from citf_core.model.config import CITFConfig, LSTMBaselineConfig, PhysicsConfig, config_from_dict
+from citf_core.model.lstm_baseline import LSTMBaseline
+from citf_core.model.normalization import Normalization
+from citf_core.model.physics import ConstantAcceleration, ConstantVelocity
+
+CONFIG_CLASSES: dict[str, type] = {
+    "citf": CITFConfig,
+    "lstm": LSTMBaselineConfig,
+    "cv": PhysicsConfig,
+    "ca": PhysicsConfig,
+}
+TRAINABLE_KINDS = ("citf", "lstm")
+
+
+def build_model(
+    kind: str, config: dict[str, Any] | None = None, normalization: Normalization | None = None
+) -> nn.Module:
+    """A fresh model of ``kind`` ("citf", "lstm", "cv", "ca"); config None means defaults."""
+    if kind not in CONFIG_CLASSES:
+        raise ValueError(f"unknown model kind {kind!r}; choose from {sorted(CONFIG_CLASSES)}")
+    cfg = config_from_dict(CONFIG_CLASSES[kind], config or {})
+    if kind == "citf":
+        return CITF(cfg, normalization)
+    if kind == "lstm":
+        return LSTMBaseline(cfg, normalization)
+    return ConstantVelocity(cfg) if kind == "cv" else ConstantAcceleration(cfg)
+
+
+def model_kind(model: nn.Module) -> str:
+    """The kind name of a model built by :func:`build_model`."""
+    kinds = {CITF: "citf", LSTMBaseline: "lstm", ConstantVelocity: "cv", ConstantAcceleration: "ca"}
+    for cls, name in kinds.items():
+        if type(model) is cls:
+            return name
+    raise ValueError(f"not a model of this package: {type(model).__name__}")
+
+
+def model_normalization(model: nn.Module) -> Normalization | None:
+    """The input statistics a model carries (None for the physics baselines)."""
+    normalizer = getattr(model, "normalizer", None)
+    return None if normalizer is None else normalizer.stats()
+
+
+def model_config(model: nn.Module) -> Any:
+    """The frozen config dataclass the model was built from."""
+    config = getattr(model, "config", None)
+    if config is None:
+        raise ValueError(f"{type(model).__name__} carries no config")
+    return config

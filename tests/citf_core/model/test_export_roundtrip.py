@@ -1,0 +1,155 @@
+"""Export to model.ts + manifest.json, the loader's refusals, and checkpoint round trips."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from citf_core.features.config import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.model import (
+    CITF,
+    CITFConfig,
+    Normalization,
+    build_model,
+    count_parameters,
+    export_model,
+    load_checkpoint,
+    load_exported,
+    predict,
+    save_checkpoint,
+)
+
+KINDS = ["citf", "lstm", "cv", "ca"]
+
+
+def _close(a, b, tol: float = 1e-5) -> bool:
+    return all(
+        float((getattr(a, n) - getattr(b, n)).abs().max()) < tol
+        for n in ("mu_m", "sigma_m", "rho", "mode_prob", "lateral_prob", "longitudinal_prob")
+    )
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_export_and_load_reproduce_outputs(kind: str, tmp_path: Path, make_batch) -> None:
+    torch.manual_seed(0)
+    model = build_model(kind).eval()
+    out = export_model(
+        model, tmp_path / "m", training_summary={"samples": 10}, metrics={"ade_m": 1.0}
+    )
+    loaded = load_exported(out)
+    batch = make_batch(batch=3, agents=4)
+    with torch.no_grad():
+        assert _close(predict(model, batch), loaded.predict(batch))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["model_kind"] == kind
+    assert manifest["feature_schema_version"] == FEATURE_SCHEMA_VERSION
+    assert manifest["feature_config"] == FeatureConfig().to_dict()
+    assert (
+        manifest["dt_s"] == 0.2
+        and manifest["history_steps"] == 16
+        and manifest["future_steps"] == 25
+    )
+    assert manifest["parameter_count"] == count_parameters(model)
+    assert len(manifest["mode_names"]) == manifest["n_modes"] == loaded.predict(batch).n_modes
+    assert manifest["metrics"] == {"ade_m": 1.0}
+
+
+def test_manifest_carries_normalisation(tmp_path: Path) -> None:
+    stats = Normalization(kinematics_mean=(1.0, 2.0, 3.0, 4.0, 5.0, 6.0))
+    out = export_model(CITF(CITFConfig(), stats), tmp_path / "m")
+    manifest = load_exported(out).manifest
+    assert Normalization.from_dict(manifest["normalization"]) == stats
+
+
+def _exported(tmp_path: Path) -> Path:
+    return export_model(build_model("cv"), tmp_path / "m")
+
+
+def _edit_manifest(path: Path, **changes: object) -> None:
+    manifest = json.loads((path / "manifest.json").read_text())
+    manifest.update(changes)
+    (path / "manifest.json").write_text(json.dumps(manifest))
+
+
+def test_loader_refuses_other_schema_version(tmp_path: Path) -> None:
+    out = _exported(tmp_path)
+    _edit_manifest(out, feature_schema_version=FEATURE_SCHEMA_VERSION + 1)
+    with pytest.raises(ValueError, match="feature schema version"):
+        load_exported(out)
+
+
+def test_loader_refuses_other_feature_config(tmp_path: Path) -> None:
+    out = _exported(tmp_path)
+    _edit_manifest(out, feature_config=FeatureConfig(graph_radius_m=30.0).to_dict())
+    with pytest.raises(ValueError, match="graph_radius_m"):
+        load_exported(out)
+    assert load_exported(out, FeatureConfig(graph_radius_m=30.0)).manifest["model_kind"] == "cv"
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (lambda p: (p / "model.ts").write_bytes(b"not a zip"), "cannot load TorchScript"),
+        (lambda p: (p / "model.ts").unlink(), "no model.ts"),
+        (lambda p: (p / "manifest.json").write_text("{truncated"), "corrupt manifest"),
+        (lambda p: (p / "manifest.json").unlink(), "no manifest.json"),
+        (lambda p: (p / "manifest.json").write_text('{"format_version": 1}'), "manifest lacks"),
+    ],
+)
+def test_loader_refuses_damaged_directories(tmp_path: Path, damage, message: str) -> None:
+    out = _exported(tmp_path)
+    damage(out)
+    with pytest.raises(ValueError, match=message):
+        load_exported(out)
+
+
+def test_loader_refuses_missing_directory(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="not found"):
+        load_exported(tmp_path / "nope")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_checkpoint_round_trip(kind: str, tmp_path: Path, make_batch) -> None:
+    torch.manual_seed(1)
+    model = build_model(kind).eval()
+    path = save_checkpoint(
+        tmp_path / "c.pt", model, training_summary={"epochs": 2}, metrics={"nll": 3.0}
+    )
+    ckpt = load_checkpoint(path)
+    assert (
+        ckpt.kind == kind
+        and ckpt.training_summary == {"epochs": 2}
+        and ckpt.metrics == {"nll": 3.0}
+    )
+    batch = make_batch(batch=2, agents=3)
+    with torch.no_grad():
+        assert _close(predict(model, batch), predict(ckpt.model, batch), tol=0.0 + 1e-7)
+
+
+def test_checkpoint_rebuilds_ablation_and_statistics(tmp_path: Path) -> None:
+    stats = Normalization(safety_std=(2.0, 2.0, 2.0, 2.0, 2.0))
+    model = CITF(CITFConfig.ablation("A", decoder_dim=64), stats)
+    ckpt = load_checkpoint(save_checkpoint(tmp_path / "c.pt", model))
+    assert ckpt.model.config == model.config
+    assert ckpt.model.normalizer.stats() == stats
+
+
+@pytest.mark.parametrize("content", [b"garbage", None])
+def test_bad_checkpoint_is_refused(tmp_path: Path, content: bytes | None) -> None:
+    path = tmp_path / "c.pt"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(ValueError, match="checkpoint"):
+        load_checkpoint(path)
+
+
+def test_checkpoint_with_mismatched_weights_is_refused(tmp_path: Path) -> None:
+    path = save_checkpoint(tmp_path / "c.pt", CITF(CITFConfig()))
+    payload = torch.load(path, weights_only=True)
+    payload["model_config"]["decoder_dim"] = 64
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match="does not match"):
+        load_checkpoint(path)
