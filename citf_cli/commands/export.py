@@ -1,0 +1,78 @@
+"""``citf export``: a training checkpoint (or an untrained model) -> TorchScript + manifest.
+
+    citf export CHECKPOINT --out models/NAME
+    citf export --untrained [--kind citf|lstm|cv|ca] [--ablation A..F] --out models/NAME
+
+``--untrained`` exports a freshly initialised model (seeded, identity normalisation): the
+service's tests need an exported model before any training exists. Its manifest says so
+(``training_summary.untrained``); its predictions are meaningless, except for the physics
+baselines ``cv`` and ``ca``, which have nothing to train.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from citf_cli.errors import CliError
+
+KINDS = ("citf", "lstm", "cv", "ca")
+
+
+def register(subparsers: Any) -> None:
+    """Add ``export`` to the top-level parser."""
+    p = subparsers.add_parser(
+        "export",
+        help="export a checkpoint as TorchScript + manifest.json",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "checkpoint", type=Path, nargs="?", metavar="CHECKPOINT", help="torch.save checkpoint"
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (models/NAME)")
+    p.add_argument("--untrained", action="store_true", help="export a freshly initialised model")
+    p.add_argument("--kind", default="citf", help=f"with --untrained: {', '.join(KINDS)}")
+    p.add_argument("--ablation", default="F", help="with --untrained --kind citf: paper Model A..F")
+    p.add_argument("--seed", type=int, default=0, help="with --untrained: initialisation seed")
+    p.add_argument("--force", action="store_true", help="overwrite an existing exported model")
+    p.set_defaults(handler=run)
+
+
+def _untrained(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    import torch
+
+    from citf_core.model import CITFConfig, build_model
+
+    if args.kind not in KINDS:
+        raise CliError(f"unknown --kind {args.kind!r}; choose from {', '.join(KINDS)}")
+    try:
+        config = CITFConfig.ablation(args.ablation).to_dict() if args.kind == "citf" else None
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    torch.manual_seed(args.seed)
+    summary = {"untrained": True, "seed": args.seed, "normalization": "identity"}
+    return build_model(args.kind, config), summary
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler: build or load the model, export it, print where it went."""
+    from citf_core.model import count_parameters, export_model, load_checkpoint
+
+    if args.untrained == (args.checkpoint is not None):
+        raise CliError("give either CHECKPOINT or --untrained (exactly one)")
+    if (args.out / "manifest.json").exists() and not args.force:
+        raise CliError(f"{args.out} already holds an exported model (use --force to overwrite)")
+    metrics: dict[str, Any] | None = None
+    if args.untrained:
+        model, summary = _untrained(args)
+    else:
+        try:
+            ckpt = load_checkpoint(args.checkpoint)
+        except ValueError as exc:
+            raise CliError(str(exc)) from exc
+        model, summary, metrics = ckpt.model, ckpt.training_summary, ckpt.metrics or None
+    out = export_model(model, args.out, training_summary=summary or None, metrics=metrics)
+    print(f"exported {type(model).__name__} ({count_parameters(model):,} parameters) to {out}")
+    return 0
