@@ -1,8 +1,9 @@
 """Resampling observations onto the model's time grid ``t = k * dt``.
 
 One function does it for both users: the sample maker passes a whole track, the service
-passes its last observation and the new one. Grid points are interpolated linearly inside
-the interval (t_a, t_b] that holds them, so both give the same numbers bit for bit.
+passes its last observation and the new one. A grid point on a sample takes that sample;
+one between two samples is interpolated linearly between them; so both callers give the
+same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -43,5 +44,12 @@ def resample(
     if t_s.size == 1:
         return k, np.repeat(values[:1], k.size, axis=0)
     j = np.clip(np.searchsorted(t_s, g, side="left") - 1, 0, t_s.size - 2)
-    w = np.clip((g - t_s[j]) / (t_s[j + 1] - t_s[j]), 0.0, 1.0)[:, None]
-    return k, values[j] + w * (values[j + 1] - values[j])
+    w = ((g - t_s[j]) / (t_s[j + 1] - t_s[j]))[:, None]
+    out = values[j] + w * (values[j + 1] - values[j])
+    # A grid point on a sample (within EDGE_TOL) takes the sample itself, whichever
+    # interval the search put it in: that keeps whole-track and pairwise calls identical.
+    tol = EDGE_TOL * dt_s
+    on_lo, on_hi = np.abs(g - t_s[j]) <= tol, np.abs(g - t_s[j + 1]) <= tol
+    out[on_lo] = values[j][on_lo]
+    out[on_hi] = values[j + 1][on_hi]
+    return k, out

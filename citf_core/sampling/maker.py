@@ -76,7 +76,7 @@ def make_samples(
     for a in range(first, last + 1, chunk_frames):
         b = min(a + chunk_frames, last + 1)
         block = _block(rec, a - max(warmup, m), b + max(f, m), features)
-        for k in range(a, b, stride):
+        for k in range(a + (-a) % stride, b, stride):
             samples = _samples_at(block, k, rec, sampler)
             if samples is not None:
                 yield samples

@@ -1,0 +1,129 @@
+"""Splits, manifest and shards of ``write_samples``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from citf_core.features import FeatureConfig
+from citf_core.sampling import SamplerConfig
+from citf_core.sampling.pipeline import SplitRule, write_samples
+from citf_core.sampling.shards import load_split, split_of
+
+
+def _table(name: str, n: int = 8, seconds: float = 16.0) -> pd.DataFrame:
+    rows = []
+    for v in range(n):
+        for t in np.arange(0, seconds, 0.1):
+            rows.append(
+                (
+                    name,
+                    t,
+                    v,
+                    20.0 * v + 15 * t,
+                    3.5 * (v % 2),
+                    15.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    4.5,
+                    1.8,
+                    1 + v % 2,
+                    "car",
+                )
+            )
+    cols = [
+        "recording",
+        "t",
+        "vehicle_id",
+        "x",
+        "y",
+        "vx",
+        "vy",
+        "ax",
+        "ay",
+        "heading",
+        "length",
+        "width",
+        "lane_id",
+        "vehicle_class",
+    ]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def test_split_hash_is_deterministic_and_balanced() -> None:
+    splits = [split_of(f"rec/{i}") for i in range(5000)]
+    assert splits == [split_of(f"rec/{i}") for i in range(5000)]
+    share = {s: splits.count(s) / 5000 for s in ("train", "val", "test")}
+    assert share["train"] == pytest.approx(0.7, abs=0.03) and share["test"] == pytest.approx(
+        0.2, abs=0.03
+    )
+
+
+def test_explicit_groups_and_manifest(tmp_path: Path) -> None:
+    recs = [(f"US101-{n}_1", _table(f"US101-{n}_1")) for n in (1, 2, 3)]
+    rule = SplitRule(
+        by="recording", group_regex=r"US101-(\d+)_", val_groups=("2",), test_groups=("3",)
+    )
+    manifest = write_samples(recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, stride=5)
+    on_disk = json.loads((tmp_path / "manifest.json").read_text())
+    assert on_disk == manifest
+    assert (
+        manifest["counts"]["train"] == manifest["counts"]["val"] == manifest["counts"]["test"] > 0
+    )
+    assert sum(manifest["lateral"]["train"].values()) == manifest["counts"]["train"]
+    test = load_split(tmp_path, "test")
+    assert set(test.recording) == {"US101-3_1"} and len(test) == manifest["counts"]["test"]
+    batch = test.batch(slice(0, 4))
+    assert batch.size == 4 and batch.future_xy_m is not None
+
+
+def test_track_split_never_puts_a_track_in_two_splits(tmp_path: Path) -> None:
+    write_samples(
+        [("a", _table("a", n=30))],
+        tmp_path,
+        SamplerConfig(),
+        FeatureConfig(),
+        SplitRule(),
+        stride=2,
+    )
+    seen: dict[int, str] = {}
+    for split in ("train", "val", "test"):
+        if (tmp_path / split).exists() and list((tmp_path / split).glob("*.npz")):
+            for v in load_split(tmp_path, split).tensors["vehicle_id"].tolist():
+                assert seen.setdefault(v, split) == split
+
+
+def test_fraction_keeps_a_share_of_training(tmp_path: Path) -> None:
+    full = write_samples(
+        [("a", _table("a"))],
+        tmp_path / "f",
+        SamplerConfig(),
+        FeatureConfig(),
+        SplitRule(),
+        stride=1,
+    )
+    part = write_samples(
+        [("a", _table("a"))],
+        tmp_path / "p",
+        SamplerConfig(),
+        FeatureConfig(),
+        SplitRule(fraction=0.25),
+        stride=1,
+    )
+    assert part["counts"]["train"] == pytest.approx(0.25 * full["counts"]["train"], rel=0.3)
+    assert part["counts"]["test"] == full["counts"]["test"]
+
+
+def test_bad_rules_are_value_errors() -> None:
+    with pytest.raises(ValueError):
+        SplitRule(by="scene")
+    with pytest.raises(ValueError):
+        SplitRule(fraction=0)
+    with pytest.raises(ValueError, match="does not match"):
+        SplitRule(group_regex=r"X(\d)").group("abc")
