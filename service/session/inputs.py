@@ -1,0 +1,81 @@
+"""A session's model inputs at its latest grid tick, for the requested targets."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from citf_core.sampling.window import SampleArrays, SceneHistory, build_samples
+from service.session.observation import Snapshot, VehicleId, id_order_key
+from service.session.session import Session
+from service.session.validate import validate_targets
+
+
+@dataclass(frozen=True)
+class TargetInputs:
+    """B targets ready for the model, and the vehicles that are not ready yet.
+
+    ids: the B target ids, rows of ``inputs``. interpolated: (B,) bool, some step of the
+    target's history was filled across a gap. tick: the grid index the inputs describe
+    (None before the first tick). offset_s: snapshot time minus the tick's time, >= 0.
+    """
+
+    ids: list[VehicleId]
+    inputs: SampleArrays | None
+    interpolated: np.ndarray
+    pending: list[VehicleId]
+    tick: int | None
+    offset_s: float
+
+    @property
+    def size(self) -> int:
+        return len(self.ids)
+
+
+def target_inputs(
+    session: Session, snapshot: Snapshot, requested: Sequence[VehicleId] | None
+) -> TargetInputs:
+    """Inputs of the requested targets (default: every vehicle of the snapshot) that have a
+    fully observed history at the session's tick; the others are pending."""
+    wanted = (
+        validate_targets(requested, snapshot)
+        if requested is not None
+        else [o.vehicle_id for o in snapshot.vehicles]
+    )
+    k, dt = session.tick, session.config.sampler.dt_s
+    offset = 0.0 if k is None else max(0.0, snapshot.timestamp_s - k * dt)
+    scene, interp = _scene(session, k)
+    if scene is None or k is None:
+        return TargetInputs([], None, np.zeros(0, bool), wanted, k, offset)
+    row_of = {vid: i for i, vid in enumerate(scene.ids.tolist())}
+    full = np.asarray(scene.mask.all(axis=1))
+    ready = [vid for vid in wanted if vid in row_of and full[row_of[vid]]]
+    pending = [vid for vid in wanted if vid not in set(ready)]
+    if not ready:
+        return TargetInputs([], None, np.zeros(0, bool), pending, k, offset)
+    rows = np.array([row_of[vid] for vid in ready], dtype=np.int64)
+    inputs = build_samples(scene, rows, session.config.sampler)
+    return TargetInputs(ready, inputs, interp[rows], pending, k, offset)
+
+
+def _scene(session: Session, k: int | None) -> tuple[SceneHistory | None, np.ndarray]:
+    """The SceneHistory of the vehicles present at tick k (id order) and (V,) gap flags."""
+    if k is None:
+        return None, np.zeros(0, bool)
+    present = sorted((vid for vid, tr in session.tracks.items() if tr.has(k)), key=id_order_key)
+    if not present:
+        return None, np.zeros(0, bool)
+    windows = [session.tracks[vid].window(k) for vid in present]
+    values = np.stack([w[0] for w in windows])
+    ids = np.empty(len(present), dtype=object)
+    ids[:] = present
+    scene = SceneHistory(
+        ids=ids,
+        kinematics=values[:, :, :6],
+        features=np.stack([w[1] for w in windows]),
+        mask=np.stack([w[2] for w in windows]),
+        heading_rad=values[:, -1, 6],
+    )
+    return scene, np.array([w[3].any() for w in windows])

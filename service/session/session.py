@@ -1,0 +1,165 @@
+"""One AV stream's state: per-vehicle tracks on the model grid and the scene's features.
+
+A snapshot at time t advances every grid tick k with k * dt in (last tick, t]: each
+vehicle's last observation and the new one are resampled onto the grid by the sampler's
+one resampler, and :class:`IncrementalFeatures` is stepped once per tick with the
+vehicles present then. Nothing is mutated until the whole snapshot has been accepted.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from citf_core.features import FeatureConfig, IncrementalFeatures
+from citf_core.sampling.config import SamplerConfig
+from citf_core.sampling.grid import EDGE_TOL
+from service.session.errors import InputError, StaleTimestampError
+from service.session.observation import Observation, Snapshot, VehicleId, id_order_key
+from service.session.plan import TrackPlan, plan_observation
+from service.session.track import VehicleTrack
+from service.session.validate import validate_snapshot
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """Sampler and feature configuration (from the model's manifest) and gap policy.
+
+    max_gap_s: a vehicle unseen for longer restarts its track; shorter gaps are filled
+    by interpolation. Tracks unseen for max(max_gap_s, history) are dropped.
+    """
+
+    sampler: SamplerConfig
+    features: FeatureConfig
+    max_gap_s: float = 1.0
+    max_vehicles: int = 200
+
+    @property
+    def drop_after_s(self) -> float:
+        return max(self.max_gap_s, self.sampler.history_s + self.sampler.dt_s)
+
+
+class Session:
+    """Tracks and feature state of one stream; see the module docstring."""
+
+    def __init__(self, config: SessionConfig) -> None:
+        self.config = config
+        self.tracks: dict[VehicleId, VehicleTrack] = {}
+        self.features = IncrementalFeatures(config.features, config.sampler.dt_s)
+        self.last_t_s: float | None = None
+        self.tick: int | None = None  # latest grid index at or before last_t_s
+        self.snapshots = 0
+
+    def apply(self, snapshot: Snapshot) -> list[VehicleId]:
+        """Advance the session to the snapshot; returns the ids whose track restarted.
+
+        Raises InputError (StaleTimestampError for a timestamp not after the last one)
+        and leaves the session unchanged.
+        """
+        validate_snapshot(snapshot, self.config.max_vehicles)
+        t = snapshot.timestamp_s
+        if self.last_t_s is not None and t <= self.last_t_s:
+            raise StaleTimestampError(
+                "timestamp", f"{t!r} is not after the session's last timestamp {self.last_t_s!r}"
+            )
+        plans = [self._plan(obs, t) for obs in snapshot.vehicles]
+        features, rows = self._step_features(plans)
+        self._commit(plans, features, rows, t)
+        return [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
+
+    def _plan(self, obs: Observation, t_s: float) -> TrackPlan:
+        sampler = self.config.sampler
+        return plan_observation(
+            obs,
+            t_s,
+            self.tracks.get(obs.vehicle_id),
+            self.tick,
+            sampler.history_steps,
+            sampler.dt_s,
+            self.config.max_gap_s,
+        )
+
+    def _step_features(
+        self, plans: list[TrackPlan]
+    ) -> tuple[IncrementalFeatures, dict[tuple[VehicleId, int], np.ndarray]]:
+        """Step a copy of the feature state over the new ticks; (copy, (id, k) -> (23,))."""
+        features = copy.deepcopy(self.features)
+        features.forget([p.vehicle_id for p in plans if p.restart])
+        by_tick: dict[int, list[tuple[VehicleId, np.ndarray]]] = {}
+        for p in plans:
+            for k, values in zip(p.ticks.tolist(), p.values, strict=True):
+                if self.tick is None or k > self.tick:
+                    by_tick.setdefault(k, []).append((p.vehicle_id, values))
+        rows: dict[tuple[VehicleId, int], np.ndarray] = {}
+        for k in sorted(by_tick):
+            members = sorted(by_tick[k], key=lambda m: id_order_key(m[0]))
+            ids = [m[0] for m in members]
+            kin = np.stack([m[1] for m in members])
+            try:
+                out = features.step(k, ids, kin[:, 0:2], kin[:, 2:4], kin[:, 4:6])
+            except ValueError as exc:
+                when = f"at grid time {k * self.config.sampler.dt_s:.3f} s"
+                raise InputError("vehicles", f"{when}: {exc}") from exc
+            rows.update({(vid, k): row for vid, row in zip(ids, out, strict=True)})
+        return features, rows
+
+    def _commit(
+        self,
+        plans: list[TrackPlan],
+        features: IncrementalFeatures,
+        rows: dict[tuple[VehicleId, int], np.ndarray],
+        t_s: float,
+    ) -> None:
+        for p in plans:
+            _write_track(p, rows, self.tick)
+            p.track.commit_observation(
+                t_s, p.values_now, p.heading_raw, p.heading_correction, p.velocity_known
+            )
+            self.tracks[p.vehicle_id] = p.track
+        self.features = features
+        self.last_t_s = t_s
+        now = math.floor(t_s / self.config.sampler.dt_s + EDGE_TOL)
+        self.tick = now if self.tick is None else max(self.tick, now)
+        self.snapshots += 1
+        stale = [
+            vid
+            for vid, tr in self.tracks.items()
+            if tr.last_t_s is not None and t_s - tr.last_t_s > self.config.drop_after_s
+        ]
+        for vid in stale:
+            del self.tracks[vid]
+        self.features.forget(stale)
+
+
+def _write_track(
+    plan: TrackPlan, rows: dict[tuple[VehicleId, int], np.ndarray], scene_tick: int | None
+) -> None:
+    """Write the plan's grid steps; steps the scene had already passed (a gap being
+    refilled) get features interpolated between the last row before and the first after."""
+    track, vid = plan.track, plan.vehicle_id
+    new = [k for k in plan.ticks.tolist() if scene_tick is None or k > scene_tick]
+    k_a = track.last_tick
+    f_a = track.features_at(k_a).copy() if k_a is not None and track.has(k_a) else None
+    k_b = new[0] if new else None
+    for k, values in zip(plan.ticks.tolist(), plan.values, strict=True):
+        if (vid, k) in rows:
+            track.write(k, _heading_wrapped(values), rows[(vid, k)], interpolated=False)
+            continue
+        if f_a is None or k_a is None:
+            continue  # cannot happen: a passed tick implies an earlier step of this track
+        if k_b is None:
+            feats = f_a
+        else:
+            w = (k - k_a) / (k_b - k_a)
+            feats = f_a + w * (rows[(vid, k_b)] - f_a)
+        track.write(k, _heading_wrapped(values), feats, interpolated=True)
+
+
+def _heading_wrapped(values: np.ndarray) -> np.ndarray:
+    """(7,) values with the unwrapped heading wrapped back to (-pi, pi] as offline."""
+    out = values.copy()
+    out[6] = np.angle(np.exp(1j * values[6]))
+    return out

@@ -1,0 +1,178 @@
+"""Session buffer: offline parity, atomic rejection, gaps, derived kinematics, memory."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from citf_core.features import FeatureConfig
+from citf_core.sampling import SamplerConfig, grid_recording, make_samples
+from service.session import (
+    InputError,
+    Observation,
+    Session,
+    SessionConfig,
+    Snapshot,
+    StaleTimestampError,
+    TooLargeError,
+    target_inputs,
+)
+from service.session.track import VehicleTrack
+from tests.service.session.scenes import highway, without
+
+CONFIG = SessionConfig(SamplerConfig(), FeatureConfig(), max_gap_s=1.0, max_vehicles=10)
+FIELDS = ("kinematics", "safety", "behaviour", "agent_mask", "history_mask", "heading_rad")
+
+
+def replay(snaps: list[Snapshot], session: Session | None = None) -> Session:
+    session = session or Session(CONFIG)
+    for snap in snaps:
+        session.apply(snap)
+    return session
+
+
+def offline_inputs(snaps: list[Snapshot]) -> dict[tuple[int, int], tuple[object, int]]:
+    rows = [(s.timestamp_s, o) for s in snaps for o in s.vehicles]
+    rec = grid_recording(
+        "synthetic",
+        np.array([t for t, _ in rows]),
+        np.array([o.vehicle_id for _, o in rows], dtype=np.int64),
+        np.array([[o.x_m, o.y_m, o.vx_mps, o.vy_mps, o.ax_mps2, o.ay_mps2] for _, o in rows]),
+        np.array([o.heading_rad for _, o in rows]),
+        np.full(len(rows), np.nan),
+        CONFIG.sampler.dt_s,
+    )
+    out = {}
+    for s in make_samples(rec, CONFIG.sampler, CONFIG.features, stride=1):
+        for i, (v, t) in enumerate(zip(s.vehicle_id, s.t_s, strict=True)):
+            out[(int(v), round(t / CONFIG.sampler.dt_s))] = (s.inputs, i)
+    return out
+
+
+def test_inputs_equal_the_offline_sample_maker_bit_for_bit() -> None:
+    snaps = highway()
+    offline = offline_inputs(snaps)
+    session, compared = Session(CONFIG), 0
+    for snap in snaps:
+        session.apply(snap)
+        got = target_inputs(session, snap, None)
+        for i, vid in enumerate(got.ids):
+            if (vid, got.tick) in offline and got.offset_s < 1e-9:
+                ref, j = offline[(vid, got.tick)]
+                for name in FIELDS:
+                    np.testing.assert_array_equal(
+                        getattr(got.inputs, name)[i], getattr(ref, name)[j], err_msg=name
+                    )
+                compared += 1
+    assert compared >= 4 * 8
+
+
+def state(session: Session) -> tuple[object, ...]:
+    tracks = {
+        vid: (tr.tick.copy(), tr.values.copy(), tr.features.copy(), tr.last_t_s)
+        for vid, tr in session.tracks.items()
+    }
+    return session.last_t_s, session.tick, repr(tracks), repr(vars(session.features._slots))
+
+
+@pytest.mark.parametrize(
+    ("bad", "error", "field"),
+    [
+        (
+            lambda s: dataclasses.replace(s, timestamp_s=s.timestamp_s - 0.1),
+            StaleTimestampError,
+            "timestamp",
+        ),
+        (
+            lambda s: Snapshot(s.timestamp_s + 0.1, (*s.vehicles, s.vehicles[0])),
+            InputError,
+            "vehicles[4].id",
+        ),
+        (
+            lambda s: Snapshot(
+                s.timestamp_s + 0.1,
+                (*s.vehicles, dataclasses.replace(s.vehicles[1], vehicle_id=99)),
+            ),
+            InputError,
+            "vehicles[4].x",
+        ),
+        (
+            lambda s: Snapshot(
+                s.timestamp_s + 0.1, (*s.vehicles, Observation(7, 1.0, float("nan")))
+            ),
+            InputError,
+            "vehicles[4].y",
+        ),
+        (
+            lambda s: Snapshot(s.timestamp_s + 0.1, (Observation(7, 1.0, 2.0, vx_mps=1.0),)),
+            InputError,
+            "vehicles[0].vy",
+        ),
+        (
+            lambda s: Snapshot(
+                s.timestamp_s + 0.1, tuple(Observation(i, i, 0.0) for i in range(11))
+            ),
+            TooLargeError,
+            "vehicles",
+        ),
+    ],
+)
+def test_a_rejected_snapshot_leaves_the_session_unchanged(bad, error, field) -> None:
+    snaps = highway(seconds=4.0)
+    session = replay(snaps[:-1])
+    before = state(session)
+    with pytest.raises(error) as info:
+        session.apply(bad(snaps[-2]))
+    assert info.value.field == field
+    assert state(session) == before
+    session.apply(snaps[-1])
+    fresh = replay(snaps)
+    a, b = target_inputs(session, snaps[-1], None), target_inputs(fresh, snaps[-1], None)
+    assert a.ids == b.ids and a.ids
+    np.testing.assert_array_equal(a.inputs.safety, b.inputs.safety)
+
+
+def test_short_gap_is_interpolated_and_flagged_long_gap_restarts() -> None:
+    snaps = highway(seconds=6.0)
+    gap = [without(s, 2) if 30 <= i < 34 else s for i, s in enumerate(snaps)]
+    session = replay(gap[:40])
+    got = target_inputs(session, gap[39], None)
+    flags = dict(zip(got.ids, got.interpolated.tolist(), strict=True))
+    assert flags[2] is True and flags[0] is False
+    assert session.tracks[2].window(session.tick)[2].all()
+    long_gap = [without(s, 2) if 30 <= i < 42 else s for i, s in enumerate(snaps)]
+    session = replay(long_gap[:44])
+    assert 2 in target_inputs(session, long_gap[43], None).pending
+
+
+def test_velocity_and_acceleration_are_derived_when_absent() -> None:
+    snaps = [
+        Snapshot(t, (Observation(1, 10.0 + 5.0 * t + t * t, 0.0), Observation(2, 0.0, 3.0)))
+        for t in (0.0, 0.1, 0.2, 0.3)
+    ]
+    session = replay(snaps)
+    last = session.tracks[1].last_values
+    assert last[2] == pytest.approx((10.0 + 1.5 + 0.09 - (10.0 + 1.0 + 0.04)) / 0.1)
+    assert last[4] == pytest.approx(2.0)
+    assert session.tracks[2].last_values[2:6].tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_heading_unwrapping_matches_numpy_over_the_track() -> None:
+    raw = np.angle(np.exp(1j * np.linspace(2.5, 9.0, 40)))
+    track, got = VehicleTrack(16), []
+    for i, h in enumerate(raw):
+        unwrapped, corr = track.unwrap_heading(float(h))
+        track.commit_observation(0.1 * i, np.zeros(7), float(h), corr, True)
+        got.append(unwrapped)
+    np.testing.assert_array_equal(np.array(got), np.unwrap(raw))
+
+
+def test_vehicles_that_left_are_dropped_after_the_window() -> None:
+    snaps = highway(seconds=8.0)
+    left = [without(s, 3) if i > 20 else s for i, s in enumerate(snaps)]
+    session = replay(left)
+    assert 3 not in session.tracks
+    assert 3 not in session.features.tracked_ids
+    assert set(session.tracks) == {0, 1, 2}
