@@ -92,12 +92,10 @@ class SampleTensors:
         return Batch(**t)
 
 
-def load_split(samples_dir: Path, split: str) -> SampleTensors:
-    """Every shard of ``split`` under ``samples_dir``, concatenated."""
-    files = sorted((samples_dir / split).glob("shard-*.npz"))
-    if not files:
-        raise ValueError(f"no shards for split {split!r} under {samples_dir}")
-    parts = [dict(np.load(f)) for f in files]
+def tensors_from_arrays(parts: list[dict[str, np.ndarray]]) -> SampleTensors:
+    """SampleTensors of shard-style array dicts (as :func:`sample_arrays` makes them)."""
+    if not parts:
+        raise ValueError("no samples")
     merged = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     recording = merged.pop("recording")
     tensors = {
@@ -105,3 +103,11 @@ def load_split(samples_dir: Path, split: str) -> SampleTensors:
         for k, v in merged.items()
     }
     return SampleTensors(tensors, recording)
+
+
+def load_split(samples_dir: Path, split: str) -> SampleTensors:
+    """Every shard of ``split`` under ``samples_dir``, concatenated."""
+    files = sorted((samples_dir / split).glob("shard-*.npz"))
+    if not files:
+        raise ValueError(f"no shards for split {split!r} under {samples_dir}")
+    return tensors_from_arrays([dict(np.load(f)) for f in files])

@@ -1,0 +1,46 @@
+"""Trajectory-prediction metrics, each a small pure function over tensors (metres).
+
+Shapes: B targets, M modes, F future steps. Only observed future points count
+(``future_mask``). The "predicted" trajectory is always the most probable mode by the
+model's own mode probabilities: never a mode chosen with the ground-truth maneuver.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from citf_core.model.losses import bivariate_nll
+from citf_core.model.prediction import Prediction
+
+HORIZONS_S = (1, 2, 3, 4, 5)
+
+
+def displacement_m(pred_xy_m: Tensor, true_xy_m: Tensor) -> Tensor:
+    """(..., F, 2) pairs -> (..., F) Euclidean errors."""
+    return torch.linalg.vector_norm(pred_xy_m - true_xy_m, dim=-1)
+
+
+def ade_fde(err_m: Tensor, mask: Tensor) -> tuple[Tensor, Tensor]:
+    """Per-target (B,) average error over observed points and error at the last one."""
+    m = mask.to(err_m.dtype)
+    count = m.sum(dim=-1).clamp(min=1)
+    ade = (err_m * m).sum(dim=-1) / count
+    last = (mask.cumsum(dim=-1) == mask.sum(dim=-1, keepdim=True)) & mask
+    fde = (err_m * last.to(err_m.dtype)).sum(dim=-1)
+    return ade, fde
+
+
+def min_over_modes(pred: Prediction, true_xy_m: Tensor, mask: Tensor) -> tuple[Tensor, Tensor]:
+    """Per-target (B,) minADE and minFDE over all M modes."""
+    err = displacement_m(pred.mu_m, true_xy_m[:, None])  # (B, M, F)
+    ade, fde = ade_fde(err, mask[:, None].expand_as(err))
+    return ade.min(dim=1).values, fde.min(dim=1).values
+
+
+def mixture_nll_per_point(pred: Prediction, true_xy_m: Tensor, mask: Tensor) -> Tensor:
+    """(B,) -log p(future) of the mixture, divided by the observed points (nats/point)."""
+    per_point = bivariate_nll(pred.mu_m, pred.sigma_m, pred.rho, true_xy_m[:, None])
+    per_mode = (per_point * mask[:, None].to(per_point.dtype)).sum(dim=-1)
+    log_mix = torch.logsumexp(torch.log(pred.mode_prob.clamp(min=1e-12)) - per_mode, dim=1)
+    return -log_mix / mask.sum(dim=-1).clamp(min=1).to(log_mix.dtype)

@@ -1,0 +1,126 @@
+"""``citf evaluate``: a model (exported, checkpoint, cv or ca) on samples or raw data.
+
+Raw data is cut into samples on the fly with the sampler and feature configuration that
+the model was trained with (from its manifest or checkpoint), so a model is always judged
+on the inputs it was trained for.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from citf_core.batch import Batch
+from citf_core.evaluation.accumulate import evaluate_batches
+from citf_core.features import FeatureConfig
+from citf_core.sampling import SamplerConfig
+from citf_core.sampling.missing import drop_and_refill
+from citf_core.sampling.shards import SampleTensors
+from citf_core.sampling.window import SampleArrays
+
+PHYSICS = ("cv", "ca")
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """A runnable model with the configuration it expects."""
+
+    module: torch.nn.Module
+    name: str
+    sampler: SamplerConfig
+    features: FeatureConfig
+
+
+def _configs(summary: dict[str, Any] | None) -> tuple[SamplerConfig, FeatureConfig]:
+    summary = summary or {}
+    sampler = SamplerConfig(**summary["sampler"]) if "sampler" in summary else SamplerConfig()
+    feats = {k: v for k, v in summary.get("features", {}).items() if k != "schema_version"}
+    return sampler, FeatureConfig(**feats)
+
+
+def load_any_model(spec: str) -> LoadedModel:
+    """'cv' / 'ca', an exported model folder, or a training checkpoint file."""
+    from citf_core.model.checkpoint import load_checkpoint
+    from citf_core.model.loader import load_exported
+    from citf_core.model.registry import build_model
+
+    if spec in PHYSICS:
+        return LoadedModel(build_model(spec), spec, SamplerConfig(), FeatureConfig())
+    path = Path(spec)
+    if path.is_dir():
+        exported = load_exported(path)
+        sampler, feats = _configs(exported.manifest.get("training_summary"))
+        return LoadedModel(exported.module, path.name, sampler, feats)
+    ckpt = load_checkpoint(path)
+    sampler, feats = _configs(ckpt.training_summary)
+    return LoadedModel(ckpt.model, f"{path.parent.name}/{path.name}", sampler, feats)
+
+
+def dropped(batch: Batch, k: int, dt_s: float) -> Batch:
+    """The batch with k history frames dropped and refilled (missing-data evaluation)."""
+    arrays = SampleArrays(*(getattr(batch, f).numpy() for f in SampleArrays.__dataclass_fields__))
+    out = drop_and_refill(arrays, k, dt_s)
+    return out.to_batch(
+        future_xy_m=batch.future_xy_m,
+        future_mask=batch.future_mask,
+        lateral=batch.lateral,
+        longitudinal=batch.longitudinal,
+    )
+
+
+def batches(samples: SampleTensors, size: int, drop: int | None, dt_s: float) -> Iterator[Batch]:
+    """Fixed-size batches of a split, optionally with dropped history frames."""
+    for start in range(0, len(samples), size):
+        b = samples.batch(slice(start, start + size))
+        yield dropped(b, drop, dt_s) if drop else b
+
+
+def evaluate_model(
+    model: LoadedModel,
+    samples: SampleTensors,
+    drop_frames: int | None = None,
+    batch_size: int = 512,
+) -> dict[str, Any]:
+    """The metric dict of ``model`` on ``samples``."""
+    torch.set_grad_enabled(False)
+    return evaluate_batches(
+        model.module,
+        batches(samples, batch_size, drop_frames, model.sampler.dt_s),
+        model.sampler.dt_s,
+    )
+
+
+def markdown_table(result: dict[str, Any]) -> str:
+    """One-row markdown table of a result dict."""
+    rmse = result["rmse_m"]
+    head = (
+        "| model | samples | "
+        + " | ".join(f"RMSE {h} s" for h in rmse)
+        + " | ADE | FDE | minADE | minFDE | NLL | lat acc | lon acc |"
+    )
+    sep = "|" + "---|" * (head.count("|") - 1)
+    acc = result["maneuver_accuracy"]
+    cells = [result.get("model", "?"), str(result["samples"]), *(f"{v:.2f}" for v in rmse.values())]
+    cells += [f"{result[k]:.2f}" for k in ("ade_m", "fde_m", "min_ade_m", "min_fde_m", "nll")]
+    cells += [f"{acc['lateral']:.3f}", f"{acc['longitudinal']:.3f}"]
+    return "\n".join([head, sep, "| " + " | ".join(cells) + " |"])
+
+
+def write_json(result: dict[str, Any], path: Path) -> None:
+    """Write the result (NaN as null, so strict JSON readers accept it)."""
+
+    def clean(x: Any) -> Any:
+        if isinstance(x, float) and not np.isfinite(x):
+            return None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        return x
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(clean(result), indent=2) + "\n")

@@ -1,0 +1,81 @@
+"""Training configuration (the paper's defaults where it gives them)."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How one model is trained.
+
+    epochs: upper bound; time_budget_s stops earlier (checked every batch, 0 = none).
+    lr_max/lr_min: CosineAnnealingWarmRestarts from 1e-3 down to 1e-5, first restart after
+    restart_epochs epochs (each cycle twice as long). mse_pretrain_epochs: epochs of plain
+    MSE on the ground-truth maneuver's mode before the multi-task loss. grad_clip: max
+    gradient norm. log_var_limit: bound of the learned log-variances (see loss.py).
+    normalization_samples: training samples used to fit the input statistics.
+    """
+
+    model: str = "citf"
+    ablation: str = "F"
+    epochs: int = 30
+    batch_size: int = 64
+    lr_max: float = 1e-3
+    lr_min: float = 1e-5
+    restart_epochs: int = 2
+    mse_pretrain_epochs: int = 1
+    grad_clip: float = 5.0
+    log_var_limit: float = 3.0
+    seed: int = 0
+    time_budget_s: float = 0.0
+    threads: int = 0
+    normalization_samples: int = 20000
+    eval_batch_size: int = 512
+
+    def __post_init__(self) -> None:
+        if self.model not in ("citf", "lstm"):
+            raise ValueError(f"model must be 'citf' or 'lstm', got {self.model!r}")
+        for name in (
+            "epochs",
+            "batch_size",
+            "restart_epochs",
+            "normalization_samples",
+            "eval_batch_size",
+        ):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1")
+        for name in ("lr_max", "lr_min", "grad_clip", "log_var_limit"):
+            if not math.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be positive")
+        if self.time_budget_s < 0 or self.mse_pretrain_epochs < 0 or self.threads < 0:
+            raise ValueError("time_budget_s, mse_pretrain_epochs and threads must be >= 0")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @staticmethod
+    def from_file(path: Path | None, **overrides: Any) -> tuple[TrainConfig, dict[str, Any]]:
+        """(TrainConfig, model config overrides) from a JSON file plus CLI overrides.
+
+        The file holds TrainConfig fields and optionally "model_config": {...}.
+        """
+        data: dict[str, Any] = {}
+        if path is not None:
+            try:
+                data = json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError) as exc:
+                raise ValueError(f"{path}: cannot read config: {exc}") from exc
+            if not isinstance(data, dict):
+                raise ValueError(f"{path}: config must be a JSON object")
+        model_config = data.pop("model_config", {}) or {}
+        known = {f.name for f in fields(TrainConfig)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown training config keys: {unknown}")
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        return TrainConfig(**data), dict(model_config)

@@ -1,0 +1,204 @@
+"""The training loop: Adam, warm-restart cosine schedule, checkpoints, resume, DDP."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+from torch.nn.parallel import DistributedDataParallel
+from tqdm import tqdm
+
+from citf_core.evaluation import evaluate_batches
+from citf_core.model.checkpoint import save_checkpoint
+from citf_core.model.config import CITFConfig
+from citf_core.model.inputs import predict
+from citf_core.model.normalization import fit_normalization
+from citf_core.model.registry import build_model
+from citf_core.sampling.shards import SampleTensors
+from citf_core.training.config import TrainConfig
+from citf_core.training.distributed import World, all_mean, shard
+from citf_core.training.loss import MultiTaskLoss
+
+STATE_FILE, LAST_FILE, BEST_FILE, METRICS_FILE = "state.pt", "last.pt", "best.pt", "metrics.csv"
+
+
+def new_model(cfg: TrainConfig, model_config: dict[str, Any], train: SampleTensors) -> nn.Module:
+    """A fresh model of cfg.model whose input statistics are fit on training samples."""
+    g = torch.Generator().manual_seed(cfg.seed)
+    idx = torch.randperm(len(train), generator=g)[: cfg.normalization_samples]
+    b = train.batch(idx)
+    valid = b.history_mask & b.agent_mask[:, :, None]
+    config = dict(model_config)
+    if cfg.model == "citf":
+        config = CITFConfig.ablation(cfg.ablation, **config).to_dict()
+    stats = fit_normalization(b.kinematics, b.safety, b.behaviour, valid, ttc_max_s=10.0)
+    torch.manual_seed(cfg.seed)
+    return build_model(cfg.model, config, stats)
+
+
+class Trainer:
+    """Trains one model on in-memory samples; every epoch writes last.pt and state.pt."""
+
+    def __init__(
+        self,
+        model: nn.Module,
+        cfg: TrainConfig,
+        out_dir: Path,
+        world: World,
+        summary: dict[str, Any],
+    ) -> None:
+        self.cfg, self.out, self.world, self.summary = cfg, out_dir, world, summary
+        self.model = model.to(world.device)
+        self.loss = MultiTaskLoss(cfg.log_var_limit).to(world.device)
+        params = list(self.model.parameters()) + list(self.loss.parameters())
+        self.opt = torch.optim.Adam(params, lr=cfg.lr_max)
+        self.ddp: nn.Module = DistributedDataParallel(self.model) if world.size > 1 else self.model
+        self.epoch, self.step, self.best = 0, 0, float("inf")
+        self.sched: torch.optim.lr_scheduler.CosineAnnealingWarmRestarts | None = None
+        self.elapsed_s = 0.0
+
+    def resume(self) -> bool:
+        """Continue from out_dir/state.pt if it exists; returns whether it did."""
+        path = self.out / STATE_FILE
+        if not path.exists():
+            return False
+        state = torch.load(path, map_location=self.world.device, weights_only=False)
+        self.model.load_state_dict(state["model"])
+        self.loss.load_state_dict(state["loss"])
+        self.opt.load_state_dict(state["optimizer"])
+        self._pending_sched = state["scheduler"]
+        self.epoch, self.step, self.best = state["epoch"], state["step"], state["best"]
+        self.elapsed_s = state["elapsed_s"]
+        torch.set_rng_state(state["rng"])
+        return True
+
+    def fit(self, train: SampleTensors, val: SampleTensors) -> dict[str, Any]:
+        """Train until cfg.epochs or the time budget; returns the best validation metrics."""
+        steps = max(len(train) // self.world.size // self.cfg.batch_size, 1)
+        self.sched = torch.optim.lr_scheduler.CosineAnnealingWarmRestarts(
+            self.opt, T_0=self.cfg.restart_epochs * steps, T_mult=2, eta_min=self.cfg.lr_min
+        )
+        if hasattr(self, "_pending_sched"):
+            self.sched.load_state_dict(self._pending_sched)
+        start = time.monotonic() - self.elapsed_s
+        best_metrics: dict[str, Any] = {}
+        while self.epoch < self.cfg.epochs and not self._out_of_time(start):
+            train_loss = self._epoch(train, steps, start)
+            self.epoch += 1
+            self.elapsed_s = time.monotonic() - start
+            metrics = self._validate(val)
+            improved = metrics["ade_m"] < self.best
+            self.best = min(self.best, metrics["ade_m"])
+            if improved:
+                best_metrics = metrics
+            self._save(train_loss, metrics, improved)
+        return best_metrics or self._best_from_disk()
+
+    def _out_of_time(self, start: float) -> bool:
+        budget = self.cfg.time_budget_s
+        return bool(budget) and time.monotonic() - start >= budget
+
+    def _epoch(self, train: SampleTensors, steps: int, start: float) -> float:
+        self.model.train()
+        g = torch.Generator().manual_seed(self.cfg.seed * 1000 + self.epoch)
+        order = shard(torch.randperm(len(train), generator=g), self.world)
+        mse_only = self.epoch < self.cfg.mse_pretrain_epochs
+        total, count = 0.0, 0
+        # In a log file (no TTY) a bar line every 30 s is enough.
+        interval = 0.1 if sys.stderr.isatty() else 30.0
+        bar = tqdm(
+            range(steps),
+            desc=f"epoch {self.epoch + 1}",
+            disable=not self.world.is_main,
+            leave=False,
+            mininterval=interval,
+        )
+        for i in bar:
+            idx = order[i * self.cfg.batch_size : (i + 1) * self.cfg.batch_size]
+            batch = train.batch(idx).to(self.world.device)
+            loss, _ = self.loss(predict(self.ddp, batch), batch, mse_only=mse_only)
+            self.opt.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.grad_clip)
+            self.opt.step()
+            assert self.sched is not None
+            self.sched.step()
+            self.step += 1
+            total, count = total + float(loss.detach()), count + 1
+            bar.set_postfix(loss=f"{total / count:.3f}", lr=f"{self.sched.get_last_lr()[0]:.1e}")
+            if self._out_of_time(start):
+                break
+        return all_mean(total / max(count, 1), self.world)
+
+    def _validate(self, val: SampleTensors) -> dict[str, Any]:
+        size = self.cfg.eval_batch_size
+        batches = (
+            val.batch(slice(i, i + size)).to(self.world.device) for i in range(0, len(val), size)
+        )
+        return evaluate_batches(self.model, batches)
+
+    def _save(self, train_loss: float, metrics: dict[str, Any], improved: bool) -> None:
+        if not self.world.is_main:
+            return
+        summary = {
+            **self.summary,
+            "epochs": self.epoch,
+            "steps": self.step,
+            "train_s": round(self.elapsed_s, 1),
+        }
+        save_checkpoint(self.out / LAST_FILE, self.model, summary, metrics)
+        if improved:
+            save_checkpoint(self.out / BEST_FILE, self.model, summary, metrics)
+        assert self.sched is not None
+        torch.save(
+            {
+                "model": self.model.state_dict(),
+                "loss": self.loss.state_dict(),
+                "optimizer": self.opt.state_dict(),
+                "scheduler": self.sched.state_dict(),
+                "epoch": self.epoch,
+                "step": self.step,
+                "best": self.best,
+                "elapsed_s": self.elapsed_s,
+                "rng": torch.get_rng_state(),
+            },
+            self.out / STATE_FILE,
+        )
+        self._log_row(train_loss, metrics)
+
+    def _log_row(self, train_loss: float, metrics: dict[str, Any]) -> None:
+        path = self.out / METRICS_FILE
+        row = {
+            "epoch": self.epoch,
+            "step": self.step,
+            "elapsed_s": round(self.elapsed_s, 1),
+            "lr": self.sched.get_last_lr()[0] if self.sched else 0.0,
+            "train_loss": train_loss,
+            "val_ade_m": metrics["ade_m"],
+            "val_fde_m": metrics["fde_m"],
+            **{f"val_rmse_{h}s_m": v for h, v in metrics["rmse_m"].items()},
+            "val_nll": metrics["nll"],
+        }
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    def _best_from_disk(self) -> dict[str, Any]:
+        from citf_core.model.checkpoint import load_checkpoint
+
+        best = self.out / BEST_FILE
+        return load_checkpoint(best).metrics if best.exists() else {}
+
+
+def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
+    """out_dir/summary.json, the record of what was trained on and how."""
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

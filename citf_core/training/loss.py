@@ -1,0 +1,71 @@
+"""The multi-task training loss: RMSE and NLL weighted by learned uncertainty, plus CE.
+
+Following Kendall et al. (2018), each regression task i gets a learned log-variance s_i
+and contributes exp(-s_i) * L_i + s_i. The NLL of a Gaussian can be negative, where that
+form would drive s_i to -inf; the s_i are therefore bounded to [-limit, limit]
+(TrainConfig.log_var_limit). Regression terms use the mode of the ground-truth maneuver
+(teacher forcing, as CS-LSTM trains; evaluation never does this). Cross-entropy on the
+lateral and longitudinal maneuver probabilities trains the mode weights.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from citf_core.batch import LONGITUDINAL_MANEUVERS, Batch
+from citf_core.model.losses import bivariate_nll
+from citf_core.model.prediction import Prediction
+
+
+def true_mode(pred: Prediction, batch: Batch) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """mu (B, F, 2), sigma (B, F, 2), rho (B, F) of the ground-truth maneuver's mode."""
+    if pred.n_modes == 1:
+        index = torch.zeros(pred.mu_m.shape[0], dtype=torch.long, device=pred.mu_m.device)
+    else:
+        assert batch.lateral is not None and batch.longitudinal is not None
+        index = batch.lateral * len(LONGITUDINAL_MANEUVERS) + batch.longitudinal
+    rows = torch.arange(index.shape[0], device=index.device)
+    return pred.mu_m[rows, index], pred.sigma_m[rows, index], pred.rho[rows, index], index
+
+
+def masked_mean(values: Tensor, mask: Tensor) -> Tensor:
+    """Mean of values (B, F) over mask (B, F) True entries (0 if none)."""
+    m = mask.to(values.dtype)
+    return (values * m).sum() / m.sum().clamp(min=1.0)
+
+
+class MultiTaskLoss(nn.Module):
+    """Learned-uncertainty weighting of RMSE and NLL, plus maneuver cross-entropy."""
+
+    def __init__(self, log_var_limit: float = 3.0) -> None:
+        super().__init__()
+        self.log_var = nn.Parameter(torch.zeros(2))
+        self.limit = log_var_limit
+
+    def forward(
+        self, pred: Prediction, batch: Batch, mse_only: bool = False
+    ) -> tuple[Tensor, dict[str, float]]:
+        """Scalar loss and its parts (floats, for logging)."""
+        assert batch.future_xy_m is not None and batch.future_mask is not None
+        mu, sigma, rho, _ = true_mode(pred, batch)
+        mask = batch.future_mask
+        sq = (mu - batch.future_xy_m).pow(2).sum(dim=-1)
+        mse = masked_mean(sq, mask)
+        if mse_only:
+            return mse, {"mse": float(mse.detach())}
+        rmse = mse.clamp(min=1e-12).sqrt()
+        nll = masked_mean(bivariate_nll(mu, sigma, rho, batch.future_xy_m), mask)
+        s = self.log_var.clamp(-self.limit, self.limit)
+        total = torch.exp(-s[0]) * rmse + s[0] + torch.exp(-s[1]) * nll + s[1]
+        parts = {"rmse": float(rmse.detach()), "nll": float(nll.detach())}
+        if pred.n_modes > 1:
+            assert batch.lateral is not None and batch.longitudinal is not None
+            rows = torch.arange(mask.shape[0], device=mask.device)
+            ce = -(
+                torch.log(pred.lateral_prob[rows, batch.lateral].clamp(min=1e-9))
+                + torch.log(pred.longitudinal_prob[rows, batch.longitudinal].clamp(min=1e-9))
+            ).mean()
+            total = total + ce
+            parts["ce"] = float(ce.detach())
+        return total, parts

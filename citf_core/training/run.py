@@ -1,0 +1,94 @@
+"""One training run end to end: load samples, build, train, summarise."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from citf_core.features import FEATURE_SCHEMA_VERSION
+from citf_core.sampling.shards import SampleTensors, load_split
+from citf_core.training.config import TrainConfig
+from citf_core.training.distributed import finish, init_world
+from citf_core.training.loop import Trainer, new_model, write_summary
+
+
+def read_samples_manifest(samples_dir: Path) -> dict[str, Any]:
+    """The manifest of a samples folder, refusing a feature schema the code does not make."""
+    path = samples_dir / "manifest.json"
+    if not path.is_file():
+        raise ValueError(
+            f"{samples_dir}: not a samples folder (no manifest.json); run `citf data samples`"
+        )
+    manifest = json.loads(path.read_text())
+    if manifest.get("feature_schema_version") != FEATURE_SCHEMA_VERSION:
+        raise ValueError(
+            f"{samples_dir}: samples have feature schema {manifest.get('feature_schema_version')}, "
+            f"this code makes {FEATURE_SCHEMA_VERSION}: remake them"
+        )
+    return manifest
+
+
+def concat(parts: list[SampleTensors]) -> SampleTensors:
+    """One SampleTensors of several (same fields)."""
+    if len(parts) == 1:
+        return parts[0]
+    import numpy as np
+
+    tensors = {k: torch.cat([p.tensors[k] for p in parts]) for k in parts[0].tensors}
+    return SampleTensors(tensors, np.concatenate([p.recording for p in parts]))
+
+
+def load_splits(dirs: list[Path], split: str) -> SampleTensors:
+    """The ``split`` of every folder that has it, concatenated."""
+    parts = [load_split(d, split) for d in dirs if list((d / split).glob("shard-*.npz"))]
+    if not parts:
+        raise ValueError(f"no {split} samples in {', '.join(map(str, dirs))}")
+    return concat(parts)
+
+
+def train_run(
+    data_dirs: list[Path],
+    val_dirs: list[Path],
+    out_dir: Path,
+    cfg: TrainConfig,
+    model_config: dict[str, Any],
+    resume: bool = False,
+) -> dict[str, Any]:
+    """Train and return the summary (also written to out_dir/summary.json)."""
+    manifests = {str(d): read_samples_manifest(d) for d in {*data_dirs, *val_dirs}}
+    world = init_world()
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    train, val = load_splits(data_dirs, "train"), load_splits(val_dirs, "val")
+    summary = {
+        "train_config": cfg.to_dict(),
+        "train_samples": len(train),
+        "val_samples": len(val),
+        "data": [str(d) for d in data_dirs],
+        "val_data": [str(d) for d in val_dirs],
+        "sampler": next(iter(manifests.values()))["sampler"],
+        "features": next(iter(manifests.values()))["features"],
+        "world_size": world.size,
+        "device": str(world.device),
+        "torch_threads": torch.get_num_threads(),
+    }
+    trainer = Trainer(new_model(cfg, model_config, train), cfg, out_dir, world, summary)
+    resumed = trainer.resume() if resume else False
+    best = trainer.fit(train, val)
+    summary.update(
+        {
+            "resumed": resumed,
+            "epochs": trainer.epoch,
+            "steps": trainer.step,
+            "train_s": round(trainer.elapsed_s, 1),
+            "best_val": best,
+        }
+    )
+    if world.is_main:
+        write_summary(out_dir, summary)
+    finish(world)
+    return summary
