@@ -45,7 +45,11 @@ def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
 
 @dataclass(frozen=True)
 class CITFConfig:
-    """Sizes and switches of CITF; the defaults give about 295K parameters (paper: 294.61K).
+    """Sizes and switches of CITF; the defaults give 291K parameters (paper: 294.61K).
+
+    The paper gives no widths. The defaults keep the per-agent, per-step encoders narrow
+    (they run on B x N x H tokens) and put most parameters in the decoder, which runs once
+    per target: that is what keeps a 32-target scene near 10 ms on 2 CPU cores.
 
     The ``use_*``/``relative_priority``/``multimodal`` switches reproduce the paper's
     ablation Models A-E (see :func:`CITFConfig.ablation`).
@@ -57,15 +61,15 @@ class CITFConfig:
     graph_radius_m: float = 50.0  # GCN edges, the same r as the feature spec's graph
     gcn_self_weight: float = 1.0  # lambda_A of A~ = A + lambda_A I
     embed_dim: int = 16  # MLP embedding of raw safety / behaviour / priority inputs
-    gcn_dim: int = 32
-    encoder_dim: int = 32  # output width of the safety, behaviour and priority encoders
+    gcn_dim: int = 24
+    encoder_dim: int = 24  # output width of the safety, behaviour and priority encoders
     encoder_heads: int = 2
-    lstm_dim: int = 32  # behaviour and priority LSTMs
-    stream_dim: int = 16  # MLP embedding of each stream before the Leanformer concat
+    lstm_dim: int = 24  # behaviour and priority LSTMs
+    stream_dim: int = 12  # MLP embedding of each stream before the Leanformer concat
     lean_heads: int = 4
     lean_rank: int = 8  # k: the Linformer projection of the n = history_steps tokens
-    decoder_dim: int = 112
-    decoder_groups: int = 8
+    decoder_dim: int = 92
+    decoder_groups: int = 4
     use_safety: bool = True
     use_behaviour: bool = True
     relative_priority: bool = True

@@ -1,10 +1,10 @@
 """Multimodal decoder (eqs. 39-40): Y = F_theta(F_theta(O_bar)), F_theta = ReLU(MLP(GN(LSTM))).
 
-Reading chosen for latency (see docs/model.md): the first F_theta runs over the n history
-tokens of O_bar and its last output summarises them; the second runs once over the F future
-steps (the summary repeated as input, CS-LSTM style) and a linear head maps every future
-step to all M modes at once. Running the LSTM separately per mode cost 14 of 17 ms for 30
-targets in a prototype on the 2-core CPU; this single pass costs under 2 ms.
+Reading chosen (see docs/model.md): eq. 39 literally, F_theta over the n history tokens of
+O_bar, then F_theta over its output sequence; one linear head maps the last output to the
+whole future (F steps x M modes x 5 parameters) and two heads to the maneuvers. No LSTM
+runs over the future, and none per mode: running an LSTM(128) over 25 future steps once per
+mode cost 14 of 17 ms for 30 targets in a prototype on the 2-core CPU, one pass under 2 ms.
 
 Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width.
 """
@@ -28,8 +28,12 @@ class FTheta(nn.Module):
         self.norm = TokenGroupNorm(groups, dim)
         self.mlp = mlp(dim, dim)  # the MLP's own ReLU is the outer ReLU of eq. 40
 
-    def forward(self, x: Tensor) -> Tensor:
+    def forward(self, x: Tensor, last_only: bool = False) -> Tensor:
+        """``last_only``: GN and MLP act per token, so for the last output alone they can
+        skip the other tokens; returns (B, 1, d) then."""
         hidden, _ = self.lstm(x)
+        if last_only:
+            hidden = hidden[:, -1:]
         return self.mlp(self.norm(hidden))
 
 
@@ -42,9 +46,9 @@ class MultimodalDecoder(nn.Module):
         self.future_steps = config.future_steps
         self.n_modes = config.n_modes
         self.multimodal = config.multimodal
-        self.history = FTheta(config.lean_dim, d, config.decoder_groups)
-        self.future = FTheta(d, d, config.decoder_groups)
-        self.head = nn.Linear(d, self.n_modes * 5)
+        self.first = FTheta(config.lean_dim, d, config.decoder_groups)
+        self.second = FTheta(d, d, config.decoder_groups)
+        self.head = nn.Linear(d, self.n_modes * self.future_steps * 5)
         self.lateral = nn.Linear(d, 3) if config.multimodal else None
         self.longitudinal = nn.Linear(d, 3) if config.multimodal else None
 
@@ -60,9 +64,8 @@ class MultimodalDecoder(nn.Module):
 
     def forward(self, o_bar: Tensor) -> PredictionTensors:
         b = o_bar.shape[0]
-        summary = self.history(o_bar)[:, -1]  # (B, d)
-        steps = self.future(summary[:, None, :].expand(-1, self.future_steps, -1).contiguous())
-        raw = self.head(steps).reshape(b, self.future_steps, self.n_modes, 5).transpose(1, 2)
+        summary = self.second(self.first(o_bar), last_only=True)[:, 0]  # (B, d): current step
+        raw = self.head(summary).reshape(b, self.n_modes, self.future_steps, 5)
         mu, sigma, rho = gaussian_params(raw)
         lat, lon, modes = self._maneuvers(summary)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)

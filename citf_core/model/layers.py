@@ -39,8 +39,7 @@ class GatedNorm(nn.Module):
         self.norm = nn.LayerNorm(out_dim)
 
     def forward(self, alpha: Tensor) -> Tensor:
-        value, gate = self.glu(alpha).chunk(2, dim=-1)
-        return self.norm(self.mlp(value * torch.sigmoid(gate)))
+        return self.norm(self.mlp(functional.glu(self.glu(alpha), dim=-1)))
 
 
 class MultiHeadAttention(nn.Module):
@@ -61,16 +60,16 @@ class MultiHeadAttention(nn.Module):
         self.out = nn.Linear(dim, dim)
 
     def _split(self, x: Tensor) -> Tensor:
+        """(S, T, heads * head_dim) -> (S, heads, T, head_dim)."""
         s, t, _ = x.shape
         return x.reshape(s, t, self.heads, self.head_dim).transpose(1, 2)
 
     def forward(self, q_in: Tensor, k_in: Tensor, v_in: Tensor, key_valid: Tensor) -> Tensor:
+        s, t = q_in.shape[0], q_in.shape[1]
         q, k, v = self._split(self.q(q_in)), self._split(self.k(k_in)), self._split(self.v(v_in))
-        # the fused kernel: on 2 CPU cores it is several times faster than matmul-softmax-
-        # matmul for the many tiny (16 x 16) per-agent attention maps
         bias = key_bias(key_valid[:, None, None, :], q)
-        mixed = functional.scaled_dot_product_attention(q, k, v, attn_mask=bias).transpose(1, 2)
-        return self.out(mixed.reshape(q_in.shape[0], q_in.shape[1], -1))
+        mixed = functional.scaled_dot_product_attention(q, k, v, attn_mask=bias)
+        return self.out(mixed.transpose(1, 2).reshape(s, t, -1))
 
 
 class TokenGroupNorm(nn.Module):

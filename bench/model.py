@@ -1,0 +1,102 @@
+"""Model benchmark: latency per batch for eager and TorchScript, FLOPs, achieved GFLOP/s.
+
+    .venv/bin/python bench/model.py [--threads 2] [--agents 9] [--sizes 1 8 32 128]
+                                    [--kind citf] [--ablation F] [--repeats 30]
+
+Each batch is B targets with N agent slots (target + N-1 neighbours, all real) and 16
+history steps, as the service sends it. Latency is the median of ``--repeats`` timed
+forwards after warm-up, under ``torch.no_grad()``. FLOPs come from
+:func:`citf_core.model.flops.forward_flops` (``torch.utils.flop_counter`` plus the
+analytic count of LSTM/GRU and attention, which it misses). The float32 matrix-product
+peak is measured in the same run, with the same thread count (best of 10 1024^3 products).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import torch
+
+from citf_core.model import CITFConfig, build_model, count_parameters, script_model
+from citf_core.model.flops import forward_flops
+
+Inputs = tuple[torch.Tensor, ...]
+
+
+def scene_inputs(batch: int, agents: int, seed: int = 0) -> Inputs:
+    """Raw Batch tensors of highway-like scenes: neighbours within ~40 m, 20-30 m/s."""
+    g = torch.Generator().manual_seed(seed)
+    b, n, h = batch, agents, 16
+    t = (torch.arange(h, dtype=torch.float32) - (h - 1)) * 0.2
+    start = torch.randn(b, n, 1, 2, generator=g) * torch.tensor([20.0, 4.0])
+    start[:, 0] = 0.0
+    vel = torch.tensor([25.0, 0.0]) + torch.randn(b, n, 1, 2, generator=g)
+    xy = start + vel * t[None, None, :, None]
+    kin = torch.cat([xy, vel.expand(-1, -1, h, -1), torch.zeros(b, n, h, 2)], dim=-1)
+    safety = torch.rand(b, n, h, 5, generator=g) * torch.tensor([10.0, 3.0, 9.0, 1.0, 1.0])
+    behaviour = torch.rand(b, n, h, 18, generator=g) * 5.0
+    masks = torch.ones(b, n, dtype=torch.bool), torch.ones(b, n, h, dtype=torch.bool)
+    return kin, safety, behaviour, *masks
+
+
+def median_ms(fn: Callable[[], object], repeats: int, warmup: int = 5) -> float:
+    """Median wall time of ``fn()`` in milliseconds."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def matmul_peak_gflops(size: int = 1024) -> float:
+    """Best of 10 float32 size^3 matrix products, GFLOP/s."""
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    best = min(median_ms(lambda: a @ b, repeats=1, warmup=1 if i == 0 else 0) for i in range(10))
+    return 2 * size**3 / (best * 1e-3) / 1e9
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--agents", type=int, default=9)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 8, 32, 128])
+    parser.add_argument("--kind", default="citf", help="citf, lstm, cv or ca")
+    parser.add_argument("--ablation", default="F", help="paper Model A..F (citf only)")
+    parser.add_argument("--repeats", type=int, default=30)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    config = CITFConfig.ablation(args.ablation).to_dict() if args.kind == "citf" else None
+    model = build_model(args.kind, config).eval()
+    scripted = script_model(model)
+    peak = matmul_peak_gflops()
+    print(
+        f"{args.kind} (Model {args.ablation}), {count_parameters(model):,} parameters; "
+        f"torch {torch.__version__}, torch.set_num_threads({args.threads}), "
+        f"{platform.processor() or platform.machine()}, N = {args.agents} agents, H = 16"
+    )
+    print(f"float32 1024^3 matmul peak: {peak:.0f} GFLOP/s\n")
+    print("| targets | eager ms | TS ms | TS ms/target | MFLOP/target | TS GFLOP/s | % of peak |")
+    print("|---:|---:|---:|---:|---:|---:|---:|")
+    with torch.no_grad():
+        for b in args.sizes:
+            inputs = scene_inputs(b, args.agents)
+            flops = forward_flops(model, inputs).total
+            eager = median_ms(lambda inputs=inputs: model(*inputs), args.repeats)
+            ts = median_ms(lambda inputs=inputs: scripted(*inputs), args.repeats)
+            rate = flops / (ts * 1e-3) / 1e9
+            print(
+                f"| {b} | {eager:.2f} | {ts:.2f} | {ts / b:.3f} | {flops / b / 1e6:.2f} "
+                f"| {rate:.1f} | {100 * rate / peak:.1f} |"
+            )
+
+
+if __name__ == "__main__":
+    main()
