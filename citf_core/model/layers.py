@@ -65,10 +65,21 @@ class MultiHeadAttention(nn.Module):
         return x.reshape(s, t, self.heads, self.head_dim).transpose(1, 2)
 
     def forward(self, q_in: Tensor, k_in: Tensor, v_in: Tensor, key_valid: Tensor) -> Tensor:
-        s, t = q_in.shape[0], q_in.shape[1]
-        q, k, v = self._split(self.q(q_in)), self._split(self.k(k_in)), self._split(self.v(v_in))
+        return self._attend(self.q(q_in), self.k(k_in), self.v(v_in), key_valid)
+
+    def self_attention(self, x: Tensor, valid: Tensor) -> Tensor:
+        """forward(x, x, x, valid) with the three projections as one matrix product."""
+        weight = torch.cat([self.q.weight, self.k.weight, self.v.weight], dim=0)
+        bias = torch.cat([self.q.bias, self.k.bias, self.v.bias], dim=0)
+        q, k, v = functional.linear(x, weight, bias).chunk(3, dim=-1)
+        return self._attend(q, k, v, valid)
+
+    def _attend(self, q: Tensor, k: Tensor, v: Tensor, key_valid: Tensor) -> Tensor:
+        s, t = q.shape[0], q.shape[1]
         bias = key_bias(key_valid[:, None, None, :], q)
-        mixed = functional.scaled_dot_product_attention(q, k, v, attn_mask=bias)
+        mixed = functional.scaled_dot_product_attention(
+            self._split(q), self._split(k), self._split(v), attn_mask=bias
+        )
         return self.out(mixed.transpose(1, 2).reshape(s, t, -1))
 
 

@@ -48,5 +48,5 @@ class PriorityEncoder(nn.Module):
     def forward(self, pooled: Tensor, valid: Tensor) -> Tensor:
         b, n, h, c = pooled.shape
         hidden, _ = self.lstm(pooled.reshape(b * n, h, c))
-        alpha = self.attention(hidden, hidden, hidden, valid.reshape(b * n, h))
+        alpha = self.attention.self_attention(hidden, valid.reshape(b * n, h))
         return self.gate(alpha).reshape(b, n, h, -1)

@@ -98,5 +98,5 @@ class BehaviourProfiling(nn.Module):
         )
         steps = steps * valid[..., None].to(steps.dtype)
         hidden, _ = self.lstm(_per_agent(steps))
-        alpha = self.attention(hidden, hidden, hidden, valid.reshape(b * n, h))
+        alpha = self.attention.self_attention(hidden, valid.reshape(b * n, h))
         return self.gate(alpha).reshape(b, n, h, -1)

@@ -1,0 +1,45 @@
+"""Building blocks: attention masking and fusion, Gaussian parameter transforms."""
+
+from __future__ import annotations
+
+import torch
+
+from citf_core.model.layers import GatedNorm, MultiHeadAttention, gaussian_params
+
+
+def test_fused_self_attention_equals_forward() -> None:
+    torch.manual_seed(0)
+    attn = MultiHeadAttention(8, 8, 8, 8, heads=2)
+    x, valid = torch.randn(3, 5, 8), torch.rand(3, 5) > 0.3
+    valid[:, 0] = True
+    assert torch.allclose(attn.self_attention(x, valid), attn(x, x, x, valid), atol=1e-6)
+
+
+def test_masked_keys_are_ignored() -> None:
+    torch.manual_seed(0)
+    attn = MultiHeadAttention(4, 4, 4, 8, heads=2)
+    q, k = torch.randn(2, 3, 4), torch.randn(2, 6, 4)
+    valid = torch.tensor([[True, True, False, True, False, False]] * 2)
+    changed = k.clone()
+    changed[:, ~valid[0]] = 1e3
+    assert torch.allclose(attn(q, k, k, valid), attn(q, changed, changed, valid), atol=1e-6)
+
+
+def test_fully_masked_row_stays_finite() -> None:
+    attn = MultiHeadAttention(4, 4, 4, 4, heads=1)
+    x = torch.randn(1, 3, 4)
+    assert torch.isfinite(attn(x, x, x, torch.zeros(1, 3, dtype=torch.bool))).all()
+
+
+def test_gated_norm_is_layer_normalised() -> None:
+    out = GatedNorm(6, 10)(torch.randn(4, 7, 6) * 50)
+    assert out.shape == (4, 7, 10)
+    assert torch.allclose(out.mean(dim=-1), torch.zeros(4, 7), atol=1e-5)
+
+
+def test_gaussian_params_respect_their_ranges() -> None:
+    raw = torch.tensor([[1.0, -2.0, -100.0, 100.0, 100.0], [0.0, 0.0, 0.0, 0.0, -100.0]])
+    mu, sigma, rho = gaussian_params(raw)
+    assert torch.equal(mu, raw[:, :2])
+    assert (sigma > 0).all() and torch.isfinite(sigma).all()
+    assert (rho.abs() < 1).all()
