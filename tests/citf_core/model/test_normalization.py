@@ -36,10 +36,9 @@ def test_fitted_statistics_standardise_observed_steps() -> None:
         observed = x[valid]
         assert torch.allclose(observed.mean(dim=0), torch.zeros(x.shape[-1]), atol=1e-4)
         assert torch.allclose(observed.std(dim=0), torch.ones(x.shape[-1]), atol=1e-3)
-    assert (
-        norm.stats() == pytest.approx(stats)
-        or norm.stats().to_dict().keys() == stats.to_dict().keys()
-    )
+    recovered = norm.stats().to_dict()  # float32 buffers: equal to float32 precision
+    for key, value in stats.to_dict().items():
+        assert recovered[key] == pytest.approx(value, rel=1e-5, abs=1e-6), key
 
 
 def test_round_trip_through_dict_and_buffers() -> None:
