@@ -67,8 +67,9 @@ class Session:
             )
         plans = [self._plan(obs, t) for obs in snapshot.vehicles]
         features, rows = self._step_features(plans)
+        restarted = [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
         self._commit(plans, features, rows, t)
-        return [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
+        return restarted
 
     def _plan(self, obs: Observation, t_s: float) -> TrackPlan:
         sampler = self.config.sampler

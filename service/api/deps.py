@@ -1,0 +1,34 @@
+"""``Annotated`` dependency aliases: route handlers declare what they use."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from service.metrics import ServiceMetrics
+from service.predictor import Predictor
+from service.session.store import SessionStore
+from service.settings import ServiceSettings
+
+
+def _predictor(request: Request) -> Predictor:
+    return request.app.state.predictor
+
+
+def _store(request: Request) -> SessionStore:
+    return request.app.state.store
+
+
+def _metrics(request: Request) -> ServiceMetrics:
+    return request.app.state.metrics
+
+
+def _settings(request: Request) -> ServiceSettings:
+    return request.app.state.settings
+
+
+PredictorDep = Annotated[Predictor, Depends(_predictor)]
+StoreDep = Annotated[SessionStore, Depends(_store)]
+MetricsDep = Annotated[ServiceMetrics, Depends(_metrics)]
+SettingsDep = Annotated[ServiceSettings, Depends(_settings)]

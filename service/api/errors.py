@@ -1,0 +1,58 @@
+"""One error body for every 4xx: ``{"error": {"kind", "field", "message"}}``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+
+from service.session import InputError
+
+
+def field_path(loc: tuple[Any, ...] | list[Any]) -> str:
+    """('body', 'vehicles', 3, 'x') -> 'vehicles[3].x' (the body prefix dropped)."""
+    parts = list(loc[1:] if loc and loc[0] in ("body", "query", "path") else loc)
+    out = ""
+    for part in parts:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part not in ("int", "str", "constrained-str", "function-after[_not_empty(), str]"):
+            out += f".{part}" if out else str(part)
+    return out or "body"
+
+
+def error_body(kind: str, field: str, message: str) -> dict[str, Any]:
+    return {"error": {"kind": kind, "field": field, "message": f"{field}: {message}"}}
+
+
+def validation_body(exc: ValidationError | RequestValidationError) -> dict[str, Any]:
+    """The first pydantic error, as an error body naming its field."""
+    first = exc.errors()[0]
+    loc = tuple(first.get("loc", ()))
+    if first.get("type") == "json_invalid":
+        return error_body("malformed_json", "body", f"not valid JSON: {first.get('msg')}")
+    return error_body("invalid_input", field_path(loc), str(first.get("msg")))
+
+
+async def on_validation_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    _count(request, "invalid_input")
+    return JSONResponse(validation_body(exc), status_code=422)
+
+
+async def on_input_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, InputError)
+    _count(request, exc.kind)
+    headers = {"Retry-After": "1"} if exc.status == 429 else None
+    return JSONResponse(
+        error_body(exc.kind, exc.field, exc.message), status_code=exc.status, headers=headers
+    )
+
+
+def _count(request: Request, kind: str) -> None:
+    metrics = getattr(request.app.state, "metrics", None)
+    if metrics is not None:
+        metrics.errors.labels(kind=kind).inc()

@@ -1,0 +1,131 @@
+"""The app factory: ``create_app(settings)``; the model loads and warms up in the lifespan."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+import numpy as np
+import torch
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from citf_core.features import FeatureConfig
+from citf_core.model import ExportedModel, load_exported
+from citf_core.model.export import MODEL_FILE
+from citf_core.runtime import limit_blas_threads
+from citf_core.sampling import SamplerConfig
+from service.api import routes, stream
+from service.api.errors import error_body, on_input_error, on_validation_error
+from service.api.middleware import BodyLimit, RequestMetrics
+from service.inference import InferenceWorker, QueueFullError
+from service.metrics import ServiceMetrics
+from service.predictor import ModelIdentity, Predictor
+from service.session import InputError, Session, SessionConfig
+from service.session.store import SessionStore
+from service.settings import ServiceSettings
+
+
+def create_app(settings: ServiceSettings, model: ExportedModel | None = None) -> FastAPI:
+    """A FastAPI app serving ``settings.model_path`` (or an already loaded ``model``).
+
+    The model is loaded (ValueError on a missing, corrupt or mismatched one), the worker
+    started and the model warmed up when the app starts (lifespan), not at import.
+    """
+    metrics = ServiceMetrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        limit_blas_threads(1)
+        torch.set_num_threads(settings.torch_threads)
+        loaded = model or load_exported(settings.model_path)
+        predictor = build_predictor(settings, loaded, metrics)
+        app.state.predictor, app.state.store = predictor, predictor.store
+        predictor.worker.start()
+        if settings.warmup:
+            await warm_up(predictor)
+        try:
+            yield
+        finally:
+            predictor.worker.stop()
+
+    app = FastAPI(
+        title="CITF trajectory prediction",
+        version="1",
+        lifespan=lifespan,
+        description="Online multimodal trajectory prediction; see docs/service.md.",
+    )
+    app.state.settings, app.state.metrics = settings, metrics
+    app.include_router(routes.router)
+    app.include_router(stream.router)
+    app.add_exception_handler(RequestValidationError, on_validation_error)
+    app.add_exception_handler(InputError, on_input_error)
+    app.add_exception_handler(QueueFullError, _on_queue_full)
+    app.add_middleware(RequestMetrics, metrics=metrics)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    return app
+
+
+def build_predictor(
+    settings: ServiceSettings, model: ExportedModel, metrics: ServiceMetrics
+) -> Predictor:
+    """Sessions, store and worker configured from the settings and the model's manifest."""
+    m = model.manifest
+    sampler = SamplerConfig(
+        dt_s=float(m["dt_s"]), history_steps=int(m["history_steps"]),
+        future_steps=int(m["future_steps"]),
+    )  # fmt: skip
+    config = SessionConfig(sampler, FeatureConfig(), settings.max_gap_s, settings.max_vehicles)
+    store = SessionStore(
+        lambda: Session(config),
+        settings.max_sessions,
+        settings.session_ttl_s,
+        settings.session_evict_idle_s,
+    )
+    worker = InferenceWorker(
+        model,
+        settings.max_batch,
+        settings.max_wait_ms / 1e3,
+        settings.queue_size,
+        settings.torch_threads,
+        metrics.observe_batch,
+    )
+    identity = model_identity(model.path)
+    metrics.model_info.info(
+        {"name": identity.name, "version": identity.version, "kind": str(m["model_kind"])}
+    )
+    return Predictor(model, identity, config, store, worker, metrics, settings.max_history_points)
+
+
+def model_identity(path: Path) -> ModelIdentity:
+    """The directory name and the first 12 hex digits of the model file's SHA-256."""
+    digest = hashlib.sha256((path / MODEL_FILE).read_bytes()).hexdigest()[:12]
+    return ModelIdentity(path.resolve().name, digest)
+
+
+async def warm_up(predictor: Predictor) -> None:
+    """One forward pass of a batch of the served shape (first calls compile and allocate)."""
+    sampler = predictor.config.sampler
+    h, n = sampler.history_steps, sampler.max_neighbors + 1
+    from citf_core.batch import Batch
+
+    batch = Batch(
+        kinematics=torch.zeros(4, n, h, 6),
+        safety=torch.zeros(4, n, h, 5),
+        behaviour=torch.zeros(4, n, h, 18),
+        agent_mask=torch.from_numpy(np.eye(1, n, dtype=bool).repeat(4, 0)),
+        history_mask=torch.ones(4, n, h, dtype=torch.bool),
+        origin_xy_m=torch.zeros(4, 2),
+        heading_rad=torch.zeros(4),
+    )
+    await predictor.worker.submit(batch)
+
+
+async def _on_queue_full(request: Request, exc: Exception) -> JSONResponse:
+    request.app.state.metrics.errors.labels(kind="overloaded").inc()
+    body = error_body("overloaded", "body", "inference queue is full; retry after a moment")
+    retry = str(request.app.state.settings.retry_after_s)
+    return JSONResponse(body, status_code=503, headers={"Retry-After": retry})

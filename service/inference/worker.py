@@ -1,0 +1,179 @@
+"""The one owner of the TorchScript model: a thread that runs micro-batches.
+
+Requests hand their targets in through a bounded queue and await a future; the thread
+takes the first job, gathers more for at most ``max_wait_s`` or until ``max_batch``
+targets, runs one forward pass and hands each job its rows. The event loop never runs
+the model, and a full queue is refused at once (the API answers 503 with Retry-After).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from citf_core.batch import Batch
+from citf_core.model import ExportedModel
+
+PREDICTION_FIELDS = ("mu_m", "sigma_m", "rho", "mode_prob", "lateral_prob", "longitudinal_prob")
+
+
+class QueueFullError(RuntimeError):
+    """The inference queue holds ``queue_size`` jobs already."""
+
+
+@dataclass(frozen=True)
+class InferenceResult:
+    """One job's rows of the batch output (numpy, PREDICTION_FIELDS) and its timings."""
+
+    arrays: dict[str, np.ndarray]
+    queue_s: float
+    inference_s: float
+    batch_size: int
+
+
+@dataclass
+class _Job:
+    batch: Batch
+    loop: asyncio.AbstractEventLoop
+    future: asyncio.Future[InferenceResult]
+    enqueued_s: float = field(default_factory=time.perf_counter)
+
+
+BatchObserver = Callable[[int, float], None]
+
+
+class InferenceWorker:
+    """See the module docstring. ``observe(batch_size, inference_s)`` feeds the metrics."""
+
+    def __init__(
+        self,
+        model: ExportedModel,
+        max_batch: int,
+        max_wait_s: float,
+        queue_size: int,
+        torch_threads: int,
+        observe: BatchObserver | None = None,
+    ) -> None:
+        self.model = model
+        self.max_batch = max_batch
+        self.max_wait_s = max_wait_s
+        self.torch_threads = torch_threads
+        self.observe = observe
+        self._queue: queue.Queue[_Job | None] = queue.Queue(maxsize=queue_size)
+        self._thread = threading.Thread(target=self._run, name="citf-inference", daemon=True)
+        self._carry: _Job | None = None
+
+    @property
+    def depth(self) -> int:
+        """Jobs waiting in the queue."""
+        return self._queue.qsize()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Finish queued jobs, then end the thread."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join(timeout=10)
+
+    async def submit(self, batch: Batch) -> InferenceResult:
+        """Queue a batch and wait for its rows; QueueFullError when the queue is full."""
+        loop = asyncio.get_running_loop()
+        job = _Job(batch, loop, loop.create_future())
+        try:
+            self._queue.put_nowait(job)
+        except queue.Full as exc:
+            raise QueueFullError("inference queue is full") from exc
+        return await job.future
+
+    def _run(self) -> None:
+        torch.set_num_threads(self.torch_threads)
+        while True:
+            jobs = self._gather()
+            if not jobs:
+                return
+            self._execute(jobs)
+
+    def _gather(self) -> list[_Job]:
+        first = self._carry or self._queue.get()
+        self._carry = None
+        if first is None:
+            return []
+        jobs, n = [first], first.batch.size
+        deadline = time.perf_counter() + self.max_wait_s
+        while n < self.max_batch:
+            try:
+                job = self._queue.get(timeout=max(0.0, deadline - time.perf_counter()))
+            except queue.Empty:
+                break
+            if job is None:
+                self._queue.put(None)  # stop after this batch
+                break
+            if n + job.batch.size > self.max_batch:
+                self._carry = job
+                break
+            jobs.append(job)
+            n += job.batch.size
+        return jobs
+
+    def _execute(self, jobs: list[_Job]) -> None:
+        started = time.perf_counter()
+        try:
+            batch = _concat([j.batch for j in jobs])
+            pred = self.model.predict(batch)
+            arrays = {name: getattr(pred, name).numpy() for name in PREDICTION_FIELDS}
+        except Exception as exc:  # the model failing must fail the requests, not the thread
+            for job in jobs:
+                job.loop.call_soon_threadsafe(_set_exception, job.future, exc)
+            return
+        inference_s = time.perf_counter() - started
+        if self.observe is not None:
+            self.observe(batch.size, inference_s)
+        start = 0
+        for job in jobs:
+            rows = slice(start, start + job.batch.size)
+            start += job.batch.size
+            result = InferenceResult(
+                {k: v[rows] for k, v in arrays.items()},
+                started - job.enqueued_s,
+                inference_s,
+                batch.size,
+            )
+            job.loop.call_soon_threadsafe(_set_result, job.future, result)
+
+
+def _concat(batches: list[Batch]) -> Batch:
+    if len(batches) == 1:
+        return batches[0]
+    names = [
+        "kinematics",
+        "safety",
+        "behaviour",
+        "agent_mask",
+        "history_mask",
+        "origin_xy_m",
+        "heading_rad",
+    ]
+    return Batch(**{n: torch.cat([getattr(b, n) for b in batches]) for n in names})
+
+
+def _set_result(future: asyncio.Future[InferenceResult], result: InferenceResult) -> None:
+    if not future.done():
+        future.set_result(result)
+
+
+def _set_exception(future: asyncio.Future[InferenceResult], exc: BaseException) -> None:
+    if not future.done():
+        future.set_exception(exc)

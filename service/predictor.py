@@ -1,0 +1,122 @@
+"""Snapshot in, predicted objects out: sessions, features, the worker, world-frame paths.
+
+No web imports: the HTTP route and the WebSocket both call :meth:`Predictor.predict`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from citf_core.model import ExportedModel
+from service.api.schemas import PredictRequest
+from service.inference import InferenceResult, InferenceWorker
+from service.metrics import ServiceMetrics
+from service.responses import build_objects
+from service.session import (
+    InputError,
+    Session,
+    SessionConfig,
+    Snapshot,
+    TargetInputs,
+    target_inputs,
+)
+from service.session.replay import history_snapshots
+from service.session.store import SessionStore
+
+
+@dataclass(frozen=True)
+class ModelIdentity:
+    """Name (the model directory) and version (content hash) reported with predictions."""
+
+    name: str
+    version: str
+
+
+class Predictor:
+    """Turns one request into one response dict (the PredictResponse schema)."""
+
+    def __init__(
+        self,
+        model: ExportedModel,
+        identity: ModelIdentity,
+        config: SessionConfig,
+        store: SessionStore,
+        worker: InferenceWorker,
+        metrics: ServiceMetrics,
+        max_history_points: int,
+    ) -> None:
+        self.model = model
+        self.identity = identity
+        self.config = config
+        self.store = store
+        self.worker = worker
+        self.metrics = metrics
+        self.max_history_points = max_history_points
+
+    async def predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
+        """Advance the session (or a throwaway one) and predict the ready targets."""
+        started = time.perf_counter()
+        snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
+        session, restarted = self._advance(request, snapshot, session_id)
+        inputs = target_inputs(session, snapshot, request.targets)
+        features_s = time.perf_counter() - started
+        self.metrics.feature_seconds.observe(features_s)
+        result = await self._infer(inputs)
+        objects = build_objects(inputs, result, restarted, self.model.mode_names, self.config)
+        self.metrics.predictions.inc(inputs.size)
+        queue_s = result.queue_s if result else 0.0
+        self.metrics.queue_seconds.observe(queue_s)
+        return {
+            "header": {"stamp": request.timestamp, "frame_id": request.frame_id},
+            "model": {"name": self.identity.name, "version": self.identity.version},
+            "session_id": session_id,
+            "objects": objects,
+            "pending": inputs.pending,
+            "timing": {
+                "features_ms": 1e3 * features_s,
+                "queue_ms": 1e3 * queue_s,
+                "inference_ms": 1e3 * result.inference_s if result else 0.0,
+                "total_ms": 1e3 * (time.perf_counter() - started),
+            },
+        }
+
+    def _advance(
+        self, request: PredictRequest, snapshot: Snapshot, session_id: str | None
+    ) -> tuple[Session, set[object]]:
+        existing = self.store.find(session_id) if session_id is not None else None
+        if existing is not None:
+            restarted = existing.apply(snapshot)
+            self.store.touch(session_id or "")
+            return existing, set(restarted)
+        session = self._from_history(request, snapshot)
+        restarted = session.apply(snapshot)
+        if session_id is not None:
+            self.store.put(session_id, session)
+        return session, set(restarted)
+
+    def _from_history(self, request: PredictRequest, snapshot: Snapshot) -> Session:
+        """A fresh session with the vehicles' histories replayed into it."""
+        histories = [
+            [(h.t, h.observation(v.id)) for h in v.history or []] for v in request.vehicles
+        ]
+        session = Session(self.config)
+        for past in history_snapshots(snapshot, histories, self.max_history_points):
+            try:
+                session.apply(past)
+            except InputError as exc:
+                raise InputError(
+                    "vehicles.history", f"at t = {past.timestamp_s!r} s: {exc}"
+                ) from exc
+        return session
+
+    async def _infer(self, inputs: TargetInputs) -> InferenceResult | None:
+        if inputs.inputs is None:
+            return None
+        result = await self.worker.submit(inputs.inputs.to_batch())
+        if not all(np.isfinite(a).all() for a in result.arrays.values()):
+            raise InputError("vehicles", "these inputs are outside what the model can predict")
+        return result

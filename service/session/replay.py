@@ -1,0 +1,76 @@
+"""Stateless mode: a snapshot whose vehicles carry their recent history -> snapshots to
+replay into a fresh session.
+
+The replay times are the union of every vehicle's history times; at a time a vehicle has
+no sample of its own but lies inside its history span, it is placed by linear
+interpolation between its two neighbouring samples. Those points lie on the vehicle's own
+piecewise-linear path, so the grid values that follow are those of its own samples.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import fields, replace
+from typing import Any
+
+import numpy as np
+
+from service.session.errors import InputError, TooLargeError
+from service.session.observation import Observation, Snapshot
+
+Timed = tuple[float, Observation]
+_OPTIONAL = tuple(f.name for f in fields(Observation) if f.name not in ("vehicle_id",))
+
+
+def history_snapshots(
+    snapshot: Snapshot, histories: Sequence[Sequence[Timed]], max_points: int
+) -> list[Snapshot]:
+    """Snapshots before ``snapshot`` rebuilt from ``histories[j]`` of ``vehicles[j]``.
+
+    Each history must be strictly time-ordered and before the snapshot's timestamp.
+    """
+    tracks: list[list[Timed]] = []
+    for j, (obs, hist) in enumerate(zip(snapshot.vehicles, histories, strict=True)):
+        _check_history(hist, snapshot.timestamp_s, max_points, f"vehicles[{j}].history")
+        tracks.append([*hist, (snapshot.timestamp_s, obs)])
+    times = sorted({t for track in tracks for t, _ in track[:-1]})
+    out = []
+    for t in times:
+        present = [o for o in (_at(track, t) for track in tracks) if o is not None]
+        out.append(Snapshot(t, tuple(present)))
+    return out
+
+
+def _check_history(hist: Sequence[Timed], until_s: float, max_points: int, where: str) -> None:
+    if len(hist) > max_points:
+        raise TooLargeError(where, f"{len(hist)} points, at most {max_points}")
+    for i, (t, _) in enumerate(hist):
+        if not math.isfinite(t):
+            raise InputError(f"{where}[{i}].t", "must be a finite number")
+        if i and t <= hist[i - 1][0]:
+            raise InputError(f"{where}[{i}].t", f"{t!r} is not after the previous point's time")
+        if t >= until_s:
+            raise InputError(f"{where}[{i}].t", f"{t!r} is not before the snapshot's timestamp")
+
+
+def _at(track: list[Timed], t: float) -> Observation | None:
+    """The track's observation at t: its own, interpolated inside its span, else None."""
+    ts = [p[0] for p in track]
+    i = int(np.searchsorted(ts, t))
+    if i < len(ts) and ts[i] == t:
+        return track[i][1]
+    if i == 0 or i == len(ts):
+        return None
+    (t0, a), (t1, b) = track[i - 1], track[i]
+    w = (t - t0) / (t1 - t0)
+    changes: dict[str, Any] = {}
+    for name in _OPTIONAL:
+        va, vb = getattr(a, name), getattr(b, name)
+        if va is None or vb is None:
+            changes[name] = None if name not in ("x_m", "y_m") else va + w * (vb - va)
+            continue
+        if name == "heading_rad":
+            va, vb = np.unwrap([va, vb]).tolist()
+        changes[name] = va + w * (vb - va)
+    return replace(a, **changes)

@@ -1,0 +1,104 @@
+"""The bounded set of live sessions: idle TTL, and eviction of the oldest idle one."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from service.session.errors import SessionLimitError, UnknownSessionError
+from service.session.session import Session
+
+
+class SessionStore:
+    """At most ``max_sessions`` sessions; each expires ``ttl_s`` after its last use.
+
+    When full, a new session evicts the least recently used session idle for at least
+    ``evict_idle_s``; if every session was used more recently than that, SessionLimitError.
+    """
+
+    def __init__(
+        self,
+        factory: Callable[[], Session],
+        max_sessions: int,
+        ttl_s: float,
+        evict_idle_s: float,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.factory = factory
+        self.max_sessions = max_sessions
+        self.ttl_s = ttl_s
+        self.evict_idle_s = evict_idle_s
+        self.clock = clock
+        self._sessions: dict[str, Session] = {}
+        self._last_used: dict[str, float] = {}
+        self.evicted = 0
+
+    def __len__(self) -> int:
+        return len(self._sessions)
+
+    def get(self, session_id: str) -> Session:
+        """The live session ``session_id``; UnknownSessionError (404) if there is none."""
+        self.expire()
+        session = self._sessions.get(session_id)
+        if session is None:
+            raise UnknownSessionError("session_id", f"no session {session_id!r}")
+        return session
+
+    def find(self, session_id: str) -> Session | None:
+        """The live session or None."""
+        self.expire()
+        return self._sessions.get(session_id)
+
+    def get_or_create(self, session_id: str) -> tuple[Session, bool]:
+        """(session, created); makes room by evicting as described in the class doc."""
+        session = self.find(session_id)
+        if session is not None:
+            return session, False
+        if len(self._sessions) >= self.max_sessions:
+            self._evict_one()
+        session = self.factory()
+        self._sessions[session_id] = session
+        self._last_used[session_id] = self.clock()
+        return session, True
+
+    def put(self, session_id: str, session: Session) -> None:
+        """Store a session built elsewhere (a resumed one) under ``session_id``."""
+        if session_id not in self._sessions and len(self._sessions) >= self.max_sessions:
+            self._evict_one()
+        self._sessions[session_id] = session
+        self.touch(session_id)
+
+    def touch(self, session_id: str) -> None:
+        """Mark the session as used now."""
+        if session_id in self._sessions:
+            self._last_used[session_id] = self.clock()
+
+    def delete(self, session_id: str) -> None:
+        """Remove a session; UnknownSessionError (404) if there is none."""
+        self.get(session_id)
+        self._drop(session_id)
+
+    def expire(self) -> None:
+        """Drop sessions unused for longer than the TTL."""
+        now = self.clock()
+        for sid in [s for s, t in self._last_used.items() if now - t > self.ttl_s]:
+            self._drop(sid)
+
+    def tracked_vehicles(self) -> int:
+        """Vehicles tracked over all sessions."""
+        return sum(len(s.tracks) for s in self._sessions.values())
+
+    def _evict_one(self) -> None:
+        now = self.clock()
+        sid, last = min(self._last_used.items(), key=lambda item: item[1])
+        if now - last < self.evict_idle_s:
+            raise SessionLimitError(
+                "session_id",
+                f"all {self.max_sessions} sessions are active; retry later or delete one",
+            )
+        self._drop(sid)
+        self.evicted += 1
+
+    def _drop(self, session_id: str) -> None:
+        self._sessions.pop(session_id, None)
+        self._last_used.pop(session_id, None)

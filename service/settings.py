@@ -1,0 +1,48 @@
+"""Service settings: environment variables with the prefix ``CITF_`` (e.g. CITF_PORT)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class ServiceSettings(BaseSettings):
+    """Everything ``citf serve`` and :func:`service.app.create_app` can be told.
+
+    Times in seconds unless the name says otherwise; invalid values stop the start.
+    """
+
+    model_config = SettingsConfigDict(env_prefix="CITF_", protected_namespaces=(), extra="ignore")
+
+    model_path: Path = Path("models/citf-default")
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=0, le=65535)
+    max_sessions: int = Field(256, ge=1)
+    session_ttl_s: float = Field(60.0, gt=0)
+    session_evict_idle_s: float = Field(2.0, ge=0)
+    max_vehicles: int = Field(200, ge=1, le=10_000)
+    max_history_points: int = Field(200, ge=1)
+    max_body_bytes: int = Field(2_000_000, ge=1024)
+    max_gap_s: float = Field(1.0, gt=0, le=10.0)
+    max_batch: int = Field(64, ge=1)
+    max_wait_ms: float = Field(2.0, ge=0, le=1000)
+    queue_size: int = Field(64, ge=1)
+    retry_after_s: int = Field(1, ge=1)
+    torch_threads: int = Field(1, ge=1, le=256)
+    warmup: bool = True
+    log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
+
+    @field_validator("log_level", mode="before")
+    @classmethod
+    def _lower(cls, value: object) -> object:
+        return value.lower() if isinstance(value, str) else value
+
+    @field_validator("model_path")
+    @classmethod
+    def _not_empty(cls, value: Path) -> Path:
+        if not str(value).strip():
+            raise ValueError("model_path must not be empty")
+        return value
