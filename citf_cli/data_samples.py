@@ -36,12 +36,19 @@ def add_samples(sub: Any) -> None:
     p.add_argument("--test-groups", default="", help="comma-separated groups for test")
     p.add_argument("--fraction", type=float, default=1.0, help="keep this share of training")
     p.add_argument("--drop-frames", type=int, default=None, help="missing-data set: 3, 5 or 8")
+    p.add_argument(
+        "--segment-m",
+        type=float,
+        default=None,
+        help="cut each recording into scenes of this length along x (long simulated roads)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=run_samples)
 
 
-def _recordings(paths: list[Path]) -> Iterator[tuple[str, pd.DataFrame]]:
+def _recordings(paths: list[Path], segment_m: float | None) -> Iterator[tuple[str, pd.DataFrame]]:
     from citf_core.data.table import read_track_table
+    from citf_core.sampling.pipeline import road_segments
 
     for path in paths:
         try:
@@ -51,7 +58,10 @@ def _recordings(paths: list[Path]) -> Iterator[tuple[str, pd.DataFrame]]:
         if df.empty:
             raise CliError(f"{path}: the table has no rows")
         for name, part in df.groupby("recording", sort=True):
-            yield str(name), part
+            if segment_m:
+                yield from road_segments(str(name), part, segment_m)
+            else:
+                yield str(name), part
 
 
 def run_samples(args: argparse.Namespace) -> int:
@@ -66,6 +76,8 @@ def run_samples(args: argparse.Namespace) -> int:
 
     if args.drop_frames is not None and args.drop_frames not in DROP_CHOICES:
         raise CliError(f"--drop-frames must be one of {DROP_CHOICES}, got {args.drop_frames}")
+    if args.segment_m is not None and not args.segment_m > 0:
+        raise CliError(f"--segment-m must be positive, got {args.segment_m}")
     if args.stride < 1:
         raise CliError(f"--stride must be at least 1, got {args.stride}")
     for path in args.inputs:
@@ -88,7 +100,7 @@ def run_samples(args: argparse.Namespace) -> int:
     try:
         with tqdm(unit="recording", disable=args.no_progress, delay=2.0, desc="samples") as bar:
             manifest = write_samples(
-                _recordings(args.inputs),
+                _recordings(args.inputs, args.segment_m),
                 partial,
                 sampler,
                 FeatureConfig(),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -70,6 +70,21 @@ class SplitRule:
         if self.val_groups or self.test_groups:
             return "train"
         return split_of(group if self.by == "recording" else f"{recording}/{vehicle_id}")
+
+
+def road_segments(
+    name: str, df: pd.DataFrame, length_m: float
+) -> Iterator[tuple[str, pd.DataFrame]]:
+    """Cut a long road's recording into scenes of ``length_m`` along world x.
+
+    A simulated highway of several km holds hundreds of vehicles at once, far more than an
+    AV perceives; its centralities would describe the whole road. Each segment becomes a
+    recording of its own (tracks are cut where they cross a boundary), which gives scenes
+    of the size a perception stack reports.
+    """
+    index = np.floor(df["x"].to_numpy() / length_m).astype(np.int64)
+    for seg in np.unique(index):
+        yield f"{name}@{int(seg) * length_m:.0f}m", df[index == seg]
 
 
 @dataclass

@@ -86,6 +86,10 @@ class Trainer:
         )
         if hasattr(self, "_pending_sched"):
             self.sched.load_state_dict(self._pending_sched)
+            # Building the scheduler reset the learning rate to lr_max: put back the one
+            # the interrupted run was at.
+            for group, lr in zip(self.opt.param_groups, self.sched.get_last_lr(), strict=True):
+                group["lr"] = lr
         start = time.monotonic() - self.elapsed_s
         best_metrics: dict[str, Any] = {}
         while self.epoch < self.cfg.epochs and not self._out_of_time(start):

@@ -53,7 +53,15 @@ class MultiTaskLoss(nn.Module):
         sq = (mu - batch.future_xy_m).pow(2).sum(dim=-1)
         mse = masked_mean(sq, mask)
         if mse_only:
-            return mse, {"mse": float(mse.detach())}
+            # Every output takes part (with weight 0), so DDP sees a gradient for every
+            # parameter, the maneuver heads included, in pre-training too.
+            unused = (
+                pred.sigma_m.sum()
+                + pred.rho.sum()
+                + pred.lateral_prob.sum()
+                + pred.longitudinal_prob.sum()
+            )
+            return mse + 0.0 * unused, {"mse": float(mse.detach())}
         rmse = mse.clamp(min=1e-12).sqrt()
         nll = masked_mean(bivariate_nll(mu, sigma, rho, batch.future_xy_m), mask)
         s = self.log_var.clamp(-self.limit, self.limit)

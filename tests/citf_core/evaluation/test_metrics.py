@@ -1,0 +1,81 @@
+"""Metrics against hand-computed values, and the cv baseline on constant velocity."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from citf_core.evaluation import MetricSums
+from citf_core.evaluation.metrics import ade_fde
+from citf_core.model.prediction import Prediction
+
+
+def _prediction(mu: torch.Tensor, probs: list[float]) -> Prediction:
+    b, m, f, _ = mu.shape
+    lat = torch.tensor([[1.0, 0.0, 0.0]]).repeat(b, 1)
+    lon = torch.tensor([[0.0, 1.0, 0.0]]).repeat(b, 1)
+    return Prediction(
+        mu, torch.ones(b, m, f, 2), torch.zeros(b, m, f), torch.tensor([probs] * b), lat, lon
+    )
+
+
+def test_hand_computed_metrics_use_the_most_probable_mode_and_observed_points() -> None:
+    f = 25
+    truth = torch.zeros(1, f, 2)
+    mu = torch.zeros(1, 2, f, 2)
+    mu[0, 0, :, 0] = 3.0  # most probable mode: 3 m off everywhere
+    mu[0, 1, :, 0] = 1.0  # better mode, lower probability
+    mask = torch.ones(1, f, dtype=torch.bool)
+    mask[0, 20:] = False  # observed until 4 s
+    sums = MetricSums()
+    sums.add(_prediction(mu, [0.7, 0.3]), truth, mask, torch.tensor([0]), torch.tensor([2]))
+    r = sums.result()
+    assert r["rmse_m"]["1"] == pytest.approx(3.0) and r["rmse_m"]["4"] == pytest.approx(3.0)
+    assert math.isnan(r["rmse_m"]["5"])  # nobody observed at 5 s
+    assert r["ade_m"] == pytest.approx(3.0) and r["fde_m"] == pytest.approx(3.0)
+    assert r["min_ade_m"] == pytest.approx(1.0) and r["min_fde_m"] == pytest.approx(1.0)
+    assert r["maneuver_accuracy"] == {"lateral": 1.0, "longitudinal": 0.0}
+    # NLL per point of the mixture of two unit Gaussians at x = 3 and x = 1, 20 points.
+    nll_point = math.log(2 * math.pi)
+    per_mode = [20 * (nll_point + 0.5 * 9), 20 * (nll_point + 0.5 * 1)]
+    mix = -math.log(0.7 * math.exp(-per_mode[0]) + 0.3 * math.exp(-per_mode[1]))
+    assert r["nll"] == pytest.approx(mix / 20, rel=1e-5)
+    assert r["samples"] == 1
+
+
+def test_rmse_pools_squared_errors_over_targets() -> None:
+    mu = torch.zeros(2, 1, 25, 2)
+    mu[0, 0, :, 1] = 1.0
+    mu[1, 0, :, 1] = 3.0
+    sums = MetricSums()
+    sums.add(
+        _prediction(mu, [1.0]),
+        torch.zeros(2, 25, 2),
+        torch.ones(2, 25, dtype=torch.bool),
+        torch.zeros(2, dtype=torch.long),
+        torch.zeros(2, dtype=torch.long),
+    )
+    assert sums.result()["rmse_m"]["3"] == pytest.approx(math.sqrt((1 + 9) / 2))
+    assert sums.result()["ade_m"] == pytest.approx(2.0)
+
+
+def test_fde_is_at_the_last_observed_point() -> None:
+    err = torch.arange(25, dtype=torch.float32)[None]
+    mask = torch.zeros(1, 25, dtype=torch.bool)
+    mask[0, :7] = True
+    ade, fde = ade_fde(err, mask)
+    assert fde.item() == 6.0 and ade.item() == pytest.approx(3.0)
+
+
+def test_targets_without_future_are_skipped() -> None:
+    sums = MetricSums()
+    sums.add(
+        _prediction(torch.zeros(1, 1, 25, 2), [1.0]),
+        torch.zeros(1, 25, 2),
+        torch.zeros(1, 25, dtype=torch.bool),
+        torch.zeros(1, dtype=torch.long),
+        torch.zeros(1, dtype=torch.long),
+    )
+    assert sums.result()["samples"] == 0

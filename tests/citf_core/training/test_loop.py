@@ -1,0 +1,76 @@
+"""Training lowers the loss, checkpoints every epoch and resumes where it stopped."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+import torch
+
+from citf_core.model.checkpoint import load_checkpoint
+from citf_core.model.inputs import predict
+from citf_core.sampling.shards import load_split
+from citf_core.training import TrainConfig, Trainer, new_model
+from citf_core.training.distributed import World
+from citf_core.training.loss import MultiTaskLoss
+from citf_core.training.run import train_run
+from tests.citf_core.training.conftest import TINY_CITF
+
+
+@pytest.mark.parametrize("kind", ["citf", "lstm"])
+def test_a_few_steps_lower_the_loss(samples_dir: Path, kind: str) -> None:
+    train = load_split(samples_dir, "train")
+    cfg = TrainConfig(model=kind, batch_size=16, seed=1)
+    model = new_model(cfg, TINY_CITF if kind == "citf" else {}, train)
+    loss_fn = MultiTaskLoss()
+    opt = torch.optim.Adam([*model.parameters(), *loss_fn.parameters()], lr=3e-3)
+    batch = train.batch(torch.arange(32))
+    losses = []
+    for _ in range(30):
+        loss, _ = loss_fn(predict(model, batch), batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+    assert losses[-1] < 0.7 * losses[0]
+
+
+def _cfg(epochs: int) -> TrainConfig:
+    return TrainConfig(
+        epochs=epochs, batch_size=16, restart_epochs=1, mse_pretrain_epochs=1, seed=3, threads=1
+    )
+
+
+def test_run_writes_checkpoints_metrics_and_resumes(samples_dir: Path, tmp_path: Path) -> None:
+    full = train_run([samples_dir], [samples_dir], tmp_path / "full", _cfg(3), TINY_CITF)
+    part = tmp_path / "part"
+    train_run([samples_dir], [samples_dir], part, _cfg(2), TINY_CITF)
+    with (part / "metrics.csv").open() as f:
+        assert [r["epoch"] for r in csv.DictReader(f)] == ["1", "2"]
+    resumed = train_run([samples_dir], [samples_dir], part, _cfg(3), TINY_CITF, resume=True)
+    assert resumed["resumed"] and resumed["epochs"] == 3 and resumed["steps"] == full["steps"]
+    a = load_checkpoint(tmp_path / "full" / "last.pt").model.state_dict()
+    b = load_checkpoint(part / "last.pt").model.state_dict()
+    for name in a:
+        torch.testing.assert_close(a[name], b[name], rtol=1e-4, atol=1e-5, msg=name)
+    assert (part / "best.pt").exists() and (part / "summary.json").exists()
+
+
+def test_time_budget_stops_training(samples_dir: Path, tmp_path: Path) -> None:
+    cfg = TrainConfig(epochs=1000, batch_size=16, time_budget_s=2.0, threads=1)
+    train = load_split(samples_dir, "train")
+    trainer = Trainer(new_model(cfg, TINY_CITF, train), cfg, tmp_path, World(), {})
+    trainer.fit(train, load_split(samples_dir, "val"))
+    assert 1 <= trainer.epoch < 1000
+
+
+def test_bad_configs_are_rejected(tmp_path: Path) -> None:
+    with pytest.raises(ValueError):
+        TrainConfig(model="transformer")
+    with pytest.raises(ValueError):
+        TrainConfig(batch_size=0)
+    bad = tmp_path / "c.json"
+    bad.write_text('{"learning_rate": 1}')
+    with pytest.raises(ValueError, match="unknown training config keys"):
+        TrainConfig.from_file(bad)
