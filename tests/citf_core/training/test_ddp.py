@@ -26,7 +26,8 @@ cfg = TrainConfig(epochs=2, batch_size=8, seed=5, mse_pretrain_epochs=1)
 train, val = load_split(data, "train"), load_split(data, "val")
 trainer = Trainer(new_model(cfg, TINY_CITF, train), cfg, out, world, {})
 trainer.fit(train, val)
-torch.save({"state": trainer.model.state_dict(), "steps": trainer.step}, out / f"rank{world.rank}.pt")
+state = {"state": trainer.model.state_dict(), "steps": trainer.step}
+torch.save(state, out / f"rank{world.rank}.pt")
 finish(world)
 """
 
