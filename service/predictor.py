@@ -26,6 +26,7 @@ from service.session import (
 )
 from service.session.replay import history_snapshots
 from service.session.store import SessionStore
+from service.session.validate import validate_targets
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,8 @@ class Predictor:
         """Advance the session (or a throwaway one) and predict the ready targets."""
         started = time.perf_counter()
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
+        if request.targets is not None:
+            validate_targets(request.targets, snapshot)  # before anything is mutated
         session, restarted = self._advance(request, snapshot, session_id)
         inputs = target_inputs(session, snapshot, request.targets)
         features_s = time.perf_counter() - started

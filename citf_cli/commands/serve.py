@@ -1,0 +1,62 @@
+"""``citf serve --model DIR [--host H] [--port P]``: run the prediction service (uvicorn).
+
+Other settings come from ``CITF_*`` environment variables (see docs/service.md). A
+missing, corrupt or mismatched model, or an invalid setting, is a one-line error.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from citf_cli.errors import CliError
+
+
+def register(subparsers: Any) -> None:
+    """Add ``serve`` to the top-level parser."""
+    p = subparsers.add_parser(
+        "serve", help="run the online prediction service", description=__doc__
+    )
+    p.add_argument("--model", type=Path, default=None, help="exported model directory")
+    p.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="port (default 8000)")
+    p.set_defaults(handler=run)
+
+
+def load_settings(args: argparse.Namespace) -> Any:
+    """ServiceSettings from the environment, overridden by the command line."""
+    from pydantic import ValidationError
+
+    from service.settings import ServiceSettings
+
+    given = {"model_path": args.model, "host": args.host, "port": args.port}
+    try:
+        return ServiceSettings(**{k: v for k, v in given.items() if v is not None})
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        field = ".".join(str(p) for p in first["loc"])
+        raise CliError(f"invalid setting {field} (CITF_{field.upper()}): {first['msg']}") from exc
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler: check the settings and the model, then serve until interrupted."""
+    import uvicorn
+
+    from citf_core.model import load_exported
+    from service.app import create_app
+
+    settings = load_settings(args)
+    try:
+        model = load_exported(settings.model_path)
+    except ValueError as exc:
+        raise CliError(f"cannot serve model {settings.model_path}: {exc}") from exc
+    app = create_app(settings, model)
+    uvicorn.run(
+        app,
+        host=settings.host,
+        port=settings.port,
+        log_level=settings.log_level,
+        ws_max_size=settings.max_body_bytes,
+    )
+    return 0

@@ -1,0 +1,33 @@
+"""``citf serve``: one-line errors (exit 2) for a missing or corrupt model and bad settings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from citf_cli.main import main
+
+
+def test_missing_model_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    assert main(["serve", "--model", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "not found" in err
+
+
+def test_corrupt_model_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    (tmp_path / "manifest.json").write_text("{not json")
+    assert main(["serve", "--model", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "corrupt manifest" in err
+
+
+def test_invalid_setting_is_a_one_line_error(
+    tmp_path: Path,
+    capsys,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("CITF_MAX_BATCH", "0")
+    assert main(["serve", "--model", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "CITF_MAX_BATCH" in err

@@ -1,0 +1,148 @@
+"""Every bad input of the issue: a 4xx naming the field, never a 5xx, state kept."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+
+from tests.service.conftest import make_client, stream_bodies, vehicles
+
+T = 3.5  # after the good stream of stream_bodies (ends at 3.4)
+
+
+def body(**changes: object) -> dict:
+    return {"session_id": "good", "timestamp": T, "vehicles": vehicles(T)} | changes
+
+
+def dup() -> dict:
+    v = vehicles(T)
+    return body(vehicles=[*v, dict(v[1], x=999.0)])
+
+
+def coincident() -> dict:
+    v = vehicles(T)
+    return body(vehicles=[*v, dict(v[2], id=77)])
+
+
+def unordered_history() -> dict:
+    v = vehicles(T)
+    v[0]["history"] = [{"t": 3.0, "x": 0.0, "y": 0.0}, {"t": 2.9, "x": -1.0, "y": 0.0}]
+    return body(session_id=None, vehicles=v)
+
+
+CASES = [
+    ("nan", '{"session_id":"good","timestamp":3.5,"vehicles":[{"id":1,"x":NaN,"y":0}]}',
+     422, "vehicles[0].x"),
+    ("inf", '{"session_id":"good","timestamp":3.5,"vehicles":[{"id":1,"x":0,"y":Infinity}]}',
+     422, "vehicles[0].y"),
+    ("missing", body(vehicles=[{"id": 1, "x": 1.0}]), 422, "vehicles[0].y"),
+    ("wrong type", body(vehicles=[{"id": 1, "x": "far", "y": 0}]), 422, "vehicles[0].x"),
+    ("missing timestamp", {"vehicles": []}, 422, "timestamp"),
+    ("duplicate id", dup(), 422, "vehicles[5].id"),
+    ("stale timestamp", body(timestamp=3.4), 409, "timestamp"),
+    ("too many vehicles", body(vehicles=[{"id": i, "x": float(i), "y": 0.0} for i in range(31)]),
+     413, "vehicles"),
+    ("coincident", coincident(), 422, "vehicles[5].x"),
+    ("unordered history", unordered_history(), 422, "vehicles[0].history[1].t"),
+    ("half a velocity", body(vehicles=[{"id": 1, "x": 0.0, "y": 0.0, "vx": 1.0}]), 422,
+     "vehicles[0].vy"),
+    ("unknown target", body(targets=[42]), 422, "targets[0]"),
+    ("malformed json", '{"timestamp": 1, "vehicles": [', 422, "body"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("case", "payload", "status", "field"), CASES, ids=[c[0] for c in CASES])
+def test_bad_input_names_the_field_and_keeps_the_session(
+    model_dir,
+    model,
+    case: str,
+    payload: object,
+    status: int,
+    field: str,
+) -> None:
+    with make_client(model_dir, model, max_vehicles=30) as client:
+        for good in stream_bodies("good"):
+            assert client.post("/v1/predict", json=good).status_code == 200
+        before = client.get("/v1/sessions/good").json()
+        if isinstance(payload, str):
+            r = client.post(
+                "/v1/predict", content=payload, headers={"content-type": "application/json"}
+            )
+        else:
+            r = client.post("/v1/predict", json=payload)
+        assert r.status_code == status, r.text
+        error = r.json()["error"]
+        assert error["field"] == field and field in error["message"]
+        assert client.get("/v1/sessions/good").json() == before
+        after = client.post("/v1/predict", json=body())
+        assert after.status_code == 200 and len(after.json()["objects"]) == 5
+
+
+def test_body_too_large_is_413(model_dir, model) -> None:
+    with make_client(model_dir, model, max_body_bytes=2048) as client:
+        big = body(vehicles=vehicles(T, n=80))
+        r = client.post("/v1/predict", json=big)
+        assert r.status_code == 413 and r.json()["error"]["field"] == "body"
+
+
+def test_unknown_session_is_404(client: TestClient) -> None:
+    for method in ("get", "delete"):
+        r = getattr(client, method)("/v1/sessions/nope")
+        assert r.status_code == 404 and r.json()["error"]["field"] == "session_id"
+
+
+def test_full_store_evicts_idle_sessions_or_answers_429(model_dir, model) -> None:
+    with make_client(model_dir, model, max_sessions=2, session_evict_idle_s=60) as client:
+        for sid in ("a", "b"):
+            assert client.post("/v1/predict", json=body(session_id=sid)).status_code == 200
+        r = client.post("/v1/predict", json=body(session_id="c"))
+        assert r.status_code == 429 and r.json()["error"]["field"] == "session_id"
+    with make_client(model_dir, model, max_sessions=2, session_evict_idle_s=0) as client:
+        for sid in ("a", "b", "c"):
+            assert client.post("/v1/predict", json=body(session_id=sid)).status_code == 200
+        assert client.get("/v1/sessions/a").status_code == 404
+        assert client.get("/v1/sessions/c").status_code == 200
+
+
+def test_full_queue_is_503_with_retry_after(model_dir, model) -> None:
+    import asyncio
+    import threading
+
+    import httpx
+
+    from service.app import create_app
+    from service.settings import ServiceSettings
+
+    settings = ServiceSettings(model_path=model_dir, warmup=False, queue_size=1, max_batch=1)
+    app = create_app(settings, model)
+    gate = threading.Event()
+    request = body(session_id=None, timestamp=3.2, vehicles=vehicles(3.2))
+    for v in request["vehicles"]:
+        v["history"] = [{"t": f / 10, **{k: vehicles(f / 10)[v["id"]][k] for k in "xy"}}
+                        for f in range(32)]  # fmt: skip
+
+    async def run() -> list[httpx.Response]:
+        async with app.router.lifespan_context(app):
+            worker = app.state.predictor.worker
+            worker.model = _Blocking(model, gate)
+            transport = httpx.ASGITransport(app=app)
+            async with httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+                tasks = [asyncio.create_task(c.post("/v1/predict", json=request)) for _ in range(4)]
+                await asyncio.sleep(1.0)
+                gate.set()
+                return await asyncio.gather(*tasks)
+
+    answers = asyncio.run(run())
+    codes = sorted(r.status_code for r in answers)
+    assert 503 in codes and 200 in codes
+    full = next(r for r in answers if r.status_code == 503)
+    assert full.headers["retry-after"] == "1" and full.json()["error"]["kind"] == "overloaded"
+
+
+class _Blocking:
+    def __init__(self, model, gate) -> None:
+        self.model, self.gate = model, gate
+
+    def predict(self, batch):
+        self.gate.wait(5)
+        return self.model.predict(batch)

@@ -1,0 +1,84 @@
+"""Train/serve parity on a real US-101 scene: the service, fed frame by frame, predicts
+what the offline pipeline (grid recording + sample maker + the same model) predicts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from citf_core.features import FeatureConfig
+from citf_core.model import ExportedModel
+from citf_core.sampling import SamplerConfig, grid_recording, make_samples
+from citf_core.sampling.frame import to_world_frame
+
+SCENE = (
+    Path(__file__).resolve().parents[2]
+    / "../shared/data/ngsim-us101-commonroad/USA_US101-10_1_T-1.xml"
+)
+
+
+def offline(df, model: ExportedModel) -> dict[tuple[int, int], np.ndarray]:
+    """(vehicle, grid index) -> (M, F, 2) world-frame means of the offline pipeline."""
+    sampler = SamplerConfig()
+    rec = grid_recording(
+        "us101", df["t"].to_numpy(float), df["vehicle_id"].to_numpy(np.int64),
+        df[["x", "y", "vx", "vy", "ax", "ay"]].to_numpy(float), df["heading"].to_numpy(float),
+        np.full(len(df), np.nan), sampler.dt_s,
+    )  # fmt: skip
+    out = {}
+    for s in make_samples(rec, sampler, FeatureConfig(), stride=1):
+        pred = model.predict(s.inputs.to_batch())
+        mu = pred.mu_m.numpy().astype(np.float64)
+        b, m, f, _ = mu.shape
+        world = to_world_frame(mu.reshape(b, m * f, 2), s.inputs.origin_xy_m, s.inputs.heading_rad)
+        for i, (v, t) in enumerate(zip(s.vehicle_id, s.t_s, strict=True)):
+            out[(int(v), round(t / sampler.dt_s))] = world[i].reshape(m, f, 2)
+    return out
+
+
+def test_replayed_scene_matches_the_offline_pipeline(
+    client: TestClient, model: ExportedModel
+) -> None:
+    if not SCENE.is_file():
+        pytest.skip(f"real US-101 scene not found at {SCENE} (shared data absent)")
+    from citf_core.data.sources.commonroad import CommonRoadSource
+
+    df = CommonRoadSource().load(SCENE)
+    reference = offline(df, model)
+    on_grid = off_grid = 0
+    for t, frame in df.groupby("t", sort=True):
+        body = {
+            "session_id": "us101",
+            "timestamp": float(t),
+            "vehicles": [
+                {
+                    "id": int(r.vehicle_id),
+                    "x": r.x,
+                    "y": r.y,
+                    "vx": r.vx,
+                    "vy": r.vy,
+                    "ax": r.ax,
+                    "ay": r.ay,
+                    "heading": r.heading,
+                }
+                for r in frame.itertuples()
+            ],
+        }
+        answer = client.post("/v1/predict", json=body).json()
+        k = int(np.floor(t / 0.2 + 1e-6))
+        w = (t - k * 0.2) / 0.2
+        for obj in answer["objects"]:
+            ref = reference.get((obj["object_id"], k))
+            if ref is None:
+                continue  # the sample maker also needs one future step
+            nxt = np.concatenate([ref[:, 1:], 2 * ref[:, -1:] - ref[:, -2:-1]], 1)
+            expected = ref + w * (nxt - ref)
+            got = np.array(
+                [[[p["x"], p["y"]] for p in pp["path"]] for pp in obj["predicted_paths"]]
+            )
+            np.testing.assert_allclose(got, expected, atol=1e-5, rtol=0)
+            on_grid, off_grid = on_grid + (w < 1e-9), off_grid + (w >= 1e-9)
+    assert on_grid >= 300 and off_grid >= 300

@@ -1,0 +1,35 @@
+"""Property test of the OpenAPI schema: no generated request gets a 5xx."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+
+schemathesis = pytest.importorskip("schemathesis")
+
+
+def test_no_generated_request_gets_a_5xx(model_dir, model) -> None:
+    from service.app import create_app
+    from service.settings import ServiceSettings
+
+    app = create_app(ServiceSettings(model_path=model_dir, warmup=False, max_vehicles=20), model)
+    schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+    failures: list[tuple[str, str, int, str]] = []
+    calls = 0
+    with TestClient(app):  # runs the lifespan: the model's worker is up for every case
+        for result in schema.get_all_operations():
+            operation = result.ok()
+
+            @settings(max_examples=50, deadline=None, suppress_health_check=list(HealthCheck))
+            @given(case=operation.as_strategy())
+            def check(case) -> None:
+                nonlocal calls
+                response = case.call()
+                calls += 1
+                if response.status_code >= 500:
+                    failures.append((case.method, case.path, response.status_code, response.text))
+
+            check()
+    assert calls > 100
+    assert not failures, failures[:3]
