@@ -52,6 +52,9 @@ def zero_invalid(x: Tensor, valid: Tensor) -> Tensor:
 
 def predict(model: nn.Module, batch: Batch) -> Prediction:
     """Run any model of this package (eager or scripted) on a Batch -> Prediction."""
+    if batch.size == 0:
+        # the recurrent kernels reject empty batches with an opaque TorchScript error
+        raise ValueError("batch has no targets (B = 0): nothing to predict")
     out = model(
         batch.kinematics, batch.safety, batch.behaviour, batch.agent_mask, batch.history_mask
     )

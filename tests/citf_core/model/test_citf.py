@@ -76,3 +76,28 @@ def test_unknown_ablation_is_refused() -> None:
 def test_wrong_history_length_is_refused(make_batch) -> None:
     with pytest.raises(ValueError, match="16 history steps"):
         predict(CITF(CITFConfig()), make_batch(history=12))
+
+
+def test_empty_batch_is_refused_clearly(make_batch) -> None:
+    batch = make_batch(batch=2)
+    empty = type(batch)(
+        *(
+            getattr(batch, n)[:0]
+            for n in (
+                "kinematics",
+                "safety",
+                "behaviour",
+                "agent_mask",
+                "history_mask",
+                "origin_xy_m",
+                "heading_rad",
+            )
+        )
+    )
+    with pytest.raises(ValueError, match="no targets"):
+        predict(CITF(CITFConfig()), empty)
+
+
+def test_target_without_neighbours(make_batch) -> None:
+    pred = predict(CITF(CITFConfig()), make_batch(batch=2, agents=1))
+    assert pred.validity_errors() == []
