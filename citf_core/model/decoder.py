@@ -46,6 +46,7 @@ class MultimodalDecoder(nn.Module):
         self.future_steps = config.future_steps
         self.n_modes = config.n_modes
         self.multimodal = config.multimodal
+        self.mu_scale_m = float(config.mu_scale_m)
         self.first = FTheta(config.lean_dim, d, config.decoder_groups)
         self.second = FTheta(d, d, config.decoder_groups)
         self.head = nn.Linear(d, self.n_modes * self.future_steps * 5)
@@ -66,6 +67,6 @@ class MultimodalDecoder(nn.Module):
         b = o_bar.shape[0]
         summary = self.second(self.first(o_bar), last_only=True)[:, 0]  # (B, d): current step
         raw = self.head(summary).reshape(b, self.n_modes, self.future_steps, 5)
-        mu, sigma, rho = gaussian_params(raw)
+        mu, sigma, rho = gaussian_params(raw, self.mu_scale_m)
         lat, lon, modes = self._maneuvers(summary)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)

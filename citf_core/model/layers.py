@@ -95,12 +95,15 @@ class TokenGroupNorm(nn.Module):
         return self.norm(x.reshape(s * t, c)).reshape(s, t, c)
 
 
-def gaussian_params(raw: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+def gaussian_params(raw: Tensor, mu_scale_m: float = 1.0) -> tuple[Tensor, Tensor, Tensor]:
     """(..., 5) unconstrained -> mu (..., 2), sigma (..., 2) > 0, rho (...) in (-1, 1).
 
+    mu = mu_scale_m * raw: futures reach ~150 m in 5 s while a freshly initialised head
+    outputs O(1), so the scale saves the head's weights a long climb (a fixed
+    reparameterisation of the last Linear, nothing learned).
     sigma = softplus + 1e-3 m rather than exp: exp of an untrained head overflows the NLL.
     """
-    mu = raw[..., 0:2]
+    mu = raw[..., 0:2] * mu_scale_m
     sigma = nn.functional.softplus(raw[..., 2:4]) + 1e-3
     rho = torch.tanh(raw[..., 4]) * (1.0 - 1e-4)
     return mu, sigma, rho

@@ -36,6 +36,7 @@ class LSTMBaseline(nn.Module):
         self.config = config
         self.history_steps = config.history_steps
         self.future_steps = config.future_steps
+        self.mu_scale_m = float(config.mu_scale_m)
         self.normalizer = InputNormalizer(normalization or Normalization())
         self.embed = mlp(N_KINEMATICS, config.embed_dim)
         self.encoder = nn.LSTM(config.embed_dim, config.encoder_dim, batch_first=True)
@@ -66,6 +67,6 @@ class LSTMBaseline(nn.Module):
         )
         steps = conditioned.reshape(b * m, 1, -1).expand(-1, f, -1).contiguous()
         hidden, _ = self.decoder(steps)  # (B * M, F, decoder_dim)
-        mu, sigma, rho = gaussian_params(self.head(hidden).reshape(b, m, f, 5))
+        mu, sigma, rho = gaussian_params(self.head(hidden).reshape(b, m, f, 5), self.mu_scale_m)
         modes = (lat[:, :, None] * lon[:, None, :]).reshape(b, m)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)

@@ -43,3 +43,11 @@ def test_gaussian_params_respect_their_ranges() -> None:
     assert torch.equal(mu, raw[:, :2])
     assert (sigma > 0).all() and torch.isfinite(sigma).all()
     assert (rho.abs() < 1).all()
+
+
+def test_mu_scale_multiplies_only_the_mean() -> None:
+    raw = torch.randn(4, 5)
+    mu, sigma, rho = gaussian_params(raw, mu_scale_m=10.0)
+    base = gaussian_params(raw)
+    assert torch.allclose(mu, 10.0 * base[0])
+    assert torch.equal(sigma, base[1]) and torch.equal(rho, base[2])
