@@ -1,0 +1,117 @@
+"""End-to-end latency of POST /v1/predict against a real ``citf serve`` (uvicorn) process.
+
+    .venv/bin/python bench/service.py [--model DIR] [--sessions 1 4 16] [--seconds 6]
+
+Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
+a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
+p50/p90/p99 of the client-side latency and of the server's feature and model times from
+the same requests (``timing`` of the response) as a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+
+HZ, N_VEHICLES, WARMUP_S = 10.0, 30, 3.1
+
+
+def snapshot(session_id: str, t: float) -> dict:
+    lanes = 5
+    return {
+        "session_id": session_id,
+        "timestamp": t,
+        "vehicles": [
+            {"id": i, "x": 12.0 * (i // lanes) + (22.0 + 0.3 * i) * t, "y": 3.6 * (i % lanes),
+             "vx": 22.0 + 0.3 * i, "vy": 0.0}
+            for i in range(N_VEHICLES)
+        ],
+    }  # fmt: skip
+
+
+async def run_session(c: httpx.AsyncClient, sid: str, seconds: float, out: list) -> None:
+    start = time.perf_counter()
+    n_warm, n_total = round(WARMUP_S * HZ), round((WARMUP_S + seconds) * HZ)
+    for f in range(n_total):
+        await asyncio.sleep(max(0.0, start + f / HZ - time.perf_counter()))
+        sent = time.perf_counter()
+        r = await c.post("/v1/predict", json=snapshot(sid, f / HZ))
+        latency = time.perf_counter() - sent
+        r.raise_for_status()
+        if f >= n_warm:
+            timing = r.json()["timing"]
+            out.append((1e3 * latency, timing["features_ms"], timing["inference_ms"]))
+
+
+async def measure(url: str, sessions: int, seconds: float) -> np.ndarray:
+    out: list = []
+    limits = httpx.Limits(max_connections=sessions + 2)
+    async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as c:
+        await asyncio.gather(
+            *(run_session(c, f"b{sessions}-{i}", seconds, out) for i in range(sessions))
+        )
+    return np.array(out)
+
+
+def serve(model: Path, port: int) -> subprocess.Popen:
+    env = {**os.environ, "CITF_LOG_LEVEL": "warning"}
+    cmd = [sys.executable, "-m", "citf_cli", "serve", "--model", str(model), "--port", str(port)]
+    proc = subprocess.Popen(cmd, env=env)
+    for _ in range(600):
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1).status_code == 200:
+                return proc
+        except httpx.TransportError:
+            time.sleep(0.1)
+    proc.terminate()
+    raise SystemExit("server did not become ready")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--model", type=Path, default=Path("models/citf-default"))
+    p.add_argument("--sessions", type=int, nargs="+", default=[1, 4, 16])
+    p.add_argument("--seconds", type=float, default=6.0)
+    args = p.parse_args()
+    model = args.model
+    if not (model / "manifest.json").is_file():
+        model = Path(tempfile.mkdtemp()) / "citf-untrained"
+        subprocess.run(
+            [sys.executable, "-m", "citf_cli", "export", "--untrained", "--out", str(model)],
+            check=True,
+        )
+        print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = serve(model, port)
+    try:
+        print("| sessions | requests | e2e p50 / p90 / p99 ms | features p50 / p99 ms "
+              "| model p50 / p99 ms |")  # fmt: skip
+        print("|---|---|---|---|---|")
+        for n in args.sessions:
+            r = asyncio.run(measure(f"http://127.0.0.1:{port}", n, args.seconds))
+            e2e, feat, inf = (np.percentile(r[:, i], [50, 90, 99]) for i in range(3))
+            row = f"| {n} | {len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} |"
+            print(
+                f"{row} {feat[0]:.1f} / {feat[2]:.1f} | {inf[0]:.1f} / {inf[2]:.1f} |", flush=True
+            )
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+
+
+if __name__ == "__main__":
+    main()
