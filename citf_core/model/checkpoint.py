@@ -22,6 +22,9 @@ from citf_core.model.normalization import Normalization
 from citf_core.model.registry import build_model, model_config, model_kind, model_normalization
 
 CHECKPOINT_FORMAT_VERSION = 1
+# Config fields added after checkpoints were first written, with the value that reproduces
+# what those checkpoints computed (the field's default may differ).
+LEGACY_CONFIG_VALUES = {"mu_scale_m": 1.0}
 _REQUIRED = ("format_version", "model_kind", "model_config", "state_dict")
 
 
@@ -77,10 +80,13 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     p = Path(path)
     payload = _read(p)
     stats = payload.get("normalization")
+    config = dict(payload["model_config"])
+    if payload["model_kind"] in ("citf", "lstm"):
+        config = {**LEGACY_CONFIG_VALUES, **config}
     try:
         model = build_model(
             payload["model_kind"],
-            payload["model_config"],
+            config,
             None if stats is None else Normalization.from_dict(stats),
         )
         model.load_state_dict(payload["state_dict"])

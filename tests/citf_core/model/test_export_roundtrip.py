@@ -153,3 +153,11 @@ def test_checkpoint_with_mismatched_weights_is_refused(tmp_path: Path) -> None:
     torch.save(payload, path)
     with pytest.raises(ValueError, match="does not match"):
         load_checkpoint(path)
+
+
+def test_checkpoint_from_before_mu_scale_keeps_unscaled_means(tmp_path: Path) -> None:
+    path = save_checkpoint(tmp_path / "c.pt", CITF(CITFConfig()))
+    payload = torch.load(path, weights_only=True)
+    del payload["model_config"]["mu_scale_m"]
+    torch.save(payload, path)
+    assert load_checkpoint(path).model.config.mu_scale_m == 1.0
