@@ -14,6 +14,7 @@ peak is measured in the same run, with the same thread count (best of 10 1024^3 
 from __future__ import annotations
 
 import argparse
+import functools
 import platform
 import statistics
 import time
@@ -89,8 +90,8 @@ def main() -> None:
         for b in args.sizes:
             inputs = scene_inputs(b, args.agents)
             flops = forward_flops(model, inputs).total
-            eager = median_ms(lambda inputs=inputs: model(*inputs), args.repeats)
-            ts = median_ms(lambda inputs=inputs: scripted(*inputs), args.repeats)
+            eager = median_ms(functools.partial(model, *inputs), args.repeats)
+            ts = median_ms(functools.partial(scripted, *inputs), args.repeats)
             rate = flops / (ts * 1e-3) / 1e9
             print(
                 f"| {b} | {eager:.2f} | {ts:.2f} | {ts / b:.3f} | {flops / b / 1e6:.2f} "
