@@ -24,7 +24,7 @@ from citf_core.model.registry import build_model, model_config, model_kind, mode
 CHECKPOINT_FORMAT_VERSION = 1
 # Config fields added after checkpoints were first written, with the value that reproduces
 # what those checkpoints computed (the field's default may differ).
-LEGACY_CONFIG_VALUES = {"mu_scale_m": 1.0}
+LEGACY_CONFIG_VALUES = {"mu_scale_m": 1.0, "velocity_prior": False}
 _REQUIRED = ("format_version", "model_kind", "model_config", "state_dict")
 
 

@@ -15,6 +15,7 @@ from citf_core.model.layers import mlp
 from citf_core.model.leanformer import Leanformer, MeanPoolInteraction
 from citf_core.model.normalization import InputNormalizer, Normalization
 from citf_core.model.prediction import PredictionTensors
+from citf_core.model.prior import VelocityPrior
 from citf_core.model.priority import PriorityEncoder, priority_inputs
 from citf_core.model.safety import BehaviourProfiling, SafetyAssessment
 
@@ -47,6 +48,7 @@ class CITF(nn.Module):
         self.leanformer = Leanformer(c) if lean else None
         self.pool = None if lean else MeanPoolInteraction(c)
         self.decoder = MultimodalDecoder(c)
+        self.prior = VelocityPrior(c.future_steps, c.dt_s) if c.velocity_prior else None
 
     def _streams(
         self, kinematics: Tensor, safety: Tensor, behaviour: Tensor, valid: Tensor
@@ -113,4 +115,10 @@ class CITF(nn.Module):
             o_bar = self.pool(tokens, agent_mask)
         else:
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
-        return self.decoder(o_bar)
+        out = self.decoder(o_bar)
+        if self.prior is None:
+            return out
+        mu = out.mu_m + self.prior(raw_kin)
+        return PredictionTensors(
+            mu, out.sigma_m, out.rho, out.mode_prob, out.lateral_prob, out.longitudinal_prob
+        )

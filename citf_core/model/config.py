@@ -70,7 +70,8 @@ class CITFConfig:
     lean_rank: int = 8  # k: the Linformer projection of the n = history_steps tokens
     decoder_dim: int = 92
     decoder_groups: int = 4
-    mu_scale_m: float = 10.0  # output scale of the mean positions (see layers.gaussian_params)
+    mu_scale_m: float = 2.0  # output scale of the mean positions (see layers.gaussian_params)
+    velocity_prior: bool = True  # predict the residual on p + v t (see prior.py)
     use_safety: bool = True
     use_behaviour: bool = True
     relative_priority: bool = True
@@ -126,7 +127,8 @@ class LSTMBaselineConfig:
     embed_dim: int = 32
     encoder_dim: int = 32
     decoder_dim: int = 128
-    mu_scale_m: float = 10.0  # output scale of the mean positions (see layers.gaussian_params)
+    mu_scale_m: float = 2.0  # output scale of the mean positions (see layers.gaussian_params)
+    velocity_prior: bool = True  # predict the residual on p + v t (see prior.py)
 
     def __post_init__(self) -> None:
         _check_positive(self)

@@ -16,6 +16,7 @@ from citf_core.model.inputs import check_inputs, step_validity, zero_invalid
 from citf_core.model.layers import gaussian_params, mlp
 from citf_core.model.normalization import InputNormalizer, Normalization
 from citf_core.model.prediction import PredictionTensors
+from citf_core.model.prior import VelocityPrior
 
 
 def maneuver_codes() -> Tensor:
@@ -45,6 +46,9 @@ class LSTMBaseline(nn.Module):
         self.decoder = nn.LSTM(config.encoder_dim + 6, config.decoder_dim, batch_first=True)
         self.head = nn.Linear(config.decoder_dim, 5)
         self.register_buffer("codes", maneuver_codes())
+        self.prior = (
+            VelocityPrior(config.future_steps, config.dt_s) if config.velocity_prior else None
+        )
 
     def forward(
         self,
@@ -68,5 +72,7 @@ class LSTMBaseline(nn.Module):
         steps = conditioned.reshape(b * m, 1, -1).expand(-1, f, -1).contiguous()
         hidden, _ = self.decoder(steps)  # (B * M, F, decoder_dim)
         mu, sigma, rho = gaussian_params(self.head(hidden).reshape(b, m, f, 5), self.mu_scale_m)
+        if self.prior is not None:
+            mu = mu + self.prior(zero_invalid(kinematics, step_validity(agent_mask, history_mask)))
         modes = (lat[:, :, None] * lon[:, None, :]).reshape(b, m)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)
