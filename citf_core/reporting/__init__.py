@@ -1,0 +1,1 @@
+"""``citf report``: docs/results.md and figures from evaluation JSONs."""

@@ -1,0 +1,107 @@
+"""Build docs/results.md and its figures from a report spec and evaluation JSONs.
+
+A spec (JSON) lists sections, each with its evaluation JSONs and labels, and optionally
+a model and samples to draw example scenes from. The spec lives in the repository so that
+``citf report --spec docs/results.spec.json`` rebuilds the page from the runs it names.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from citf_core.reporting.figures import rmse_figure, scene_figure
+from citf_core.reporting.tables import relative_to, rmse_table
+
+
+def _load(entry: dict[str, Any], base: Path) -> dict[str, Any]:
+    path = base / entry["path"]
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read evaluation JSON: {exc}") from exc
+    for key in ("rmse_m", "ade_m", "samples"):
+        if key not in result:
+            raise ValueError(f"{path}: not a citf evaluate result (no {key!r})")
+    return {
+        **result,
+        "label": entry.get("label", result.get("model")),
+        "data_label": entry.get("data", ""),
+    }
+
+
+def _section(
+    section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int
+) -> list[str]:
+    results = [_load(e, base) for e in section["results"]]
+    lines = [f"## {section['title']}", ""]
+    if section.get("text"):
+        lines += [section["text"], ""]
+    lines += [rmse_table(results, with_paper=section.get("paper_reference", False)), ""]
+    ref_label = section.get("relative_to")
+    if ref_label:
+        ref = next((r for r in results if r["label"] == ref_label), None)
+        if ref is None:
+            raise ValueError(f"section {section['title']!r}: no result labelled {ref_label!r}")
+        lines += [f"RMSE change against {ref_label}:", "", relative_to(results, ref), ""]
+    if section.get("figure", True):
+        fig = rmse_figure(results, figures / f"rmse-{index}.png")
+        lines += [f"![RMSE per horizon]({fig.relative_to(page_dir).as_posix()})", ""]
+    return lines
+
+
+def _examples(spec: dict[str, Any], base: Path, figures: Path, page_dir: Path) -> list[str]:
+    from citf_core.evaluation.run import load_any_model
+    from citf_core.model.inputs import predict
+    from citf_core.sampling.shards import load_split
+
+    model = load_any_model(str(base / spec["model"]))
+    samples = load_split(base / spec["samples"], spec.get("split", "test"))
+    rng = np.random.default_rng(spec.get("seed", 0))
+    lat = samples.tensors["lateral"].numpy()
+    # one lane change if there is any, the rest at random: the interesting cases first
+    changing = np.flatnonzero(lat != 0)
+    picks = (
+        list(rng.choice(changing, size=min(1, changing.size), replace=False))
+        if changing.size
+        else []
+    )
+    picks += list(rng.choice(len(samples), size=spec.get("count", 3) - len(picks), replace=False))
+    lines = ["## Example scenes", "", spec.get("text", ""), ""]
+    for k, i in enumerate(picks):
+        batch = samples.batch(slice(int(i), int(i) + 1))
+        pred = predict(model.module, batch)
+        p: dict[str, Any] = {
+            f: getattr(pred, f)[0].numpy() for f in ("mu_m", "sigma_m", "rho", "mode_prob")
+        }
+        p["names"] = pred.mode_names
+        fields = ("kinematics", "agent_mask", "history_mask", "future_xy_m", "future_mask")
+        s = {f: getattr(batch, f)[0].numpy() for f in fields}
+        vid, t = int(samples.tensors["vehicle_id"][int(i)]), float(samples.tensors["t_s"][int(i)])
+        title = f"{samples.recording[int(i)]}, vehicle {vid}, t = {t:.1f} s"
+        fig = scene_figure(s, p, title, figures / f"scene-{k}.png")
+        lines += [f"![{title}]({fig.relative_to(page_dir).as_posix()})", ""]
+    return lines
+
+
+def build_report(spec_path: Path, out: Path, figures: Path) -> Path:
+    """Write the results page ``out`` (and PNGs under ``figures``) from ``spec_path``."""
+    try:
+        spec = json.loads(spec_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{spec_path}: cannot read report spec: {exc}") from exc
+    base = Path(spec.get("base", ".")).resolve() if "base" in spec else Path.cwd()
+    figures.mkdir(parents=True, exist_ok=True)
+    lines = [f"# {spec.get('title', 'Results')}", "", spec.get("intro", ""), ""]
+    for i, section in enumerate(spec.get("sections", [])):
+        lines += _section(section, base, figures, out.parent, i)
+    if spec.get("examples"):
+        lines += _examples(spec["examples"], base, figures, out.parent)
+    if spec.get("notes"):
+        lines += ["## Notes", "", spec["notes"], ""]
+    lines += [f"*Built by `citf report --spec {spec_path.as_posix()}`.*", ""]
+    out.write_text("\n".join(lines))
+    return out
