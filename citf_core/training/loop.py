@@ -135,7 +135,8 @@ class Trainer:
             self.sched.step()
             self.step += 1
             total, count = total + float(loss.detach()), count + 1
-            bar.set_postfix(loss=f"{total / count:.3f}", lr=f"{self.sched.get_last_lr()[0]:.1e}")
+            postfix = {"loss": f"{total / count:.3f}", "lr": f"{self.sched.get_last_lr()[0]:.1e}"}
+            bar.set_postfix(postfix, refresh=False)
             if self._out_of_time(start):
                 break
         return all_mean(total / max(count, 1), self.world)
