@@ -20,7 +20,7 @@ from citf_core.runtime import limit_blas_threads
 from citf_core.sampling import SamplerConfig
 from service.api import routes, stream
 from service.api.errors import error_body, on_input_error, on_validation_error
-from service.api.middleware import BodyLimit, RequestMetrics
+from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
 from service.inference import InferenceWorker, QueueFullError
 from service.metrics import ServiceMetrics
 from service.predictor import ModelIdentity, Predictor
@@ -66,6 +66,8 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     app.add_exception_handler(QueueFullError, _on_queue_full)
     app.add_middleware(RequestMetrics, metrics=metrics)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    if settings.replica_name:
+        app.add_middleware(ReplicaHeader, name=settings.replica_name)
     return app
 
 
@@ -74,10 +76,13 @@ def build_predictor(
 ) -> Predictor:
     """Sessions, store and worker configured from the settings and the model's manifest."""
     m = model.manifest
-    sampler = SamplerConfig(
-        dt_s=float(m["dt_s"]), history_steps=int(m["history_steps"]),
-        future_steps=int(m["future_steps"]),
-    )  # fmt: skip
+    if m.get("sampler_config"):
+        sampler = SamplerConfig(**m["sampler_config"])  # the model's own training windows
+    else:
+        sampler = SamplerConfig(
+            dt_s=float(m["dt_s"]), history_steps=int(m["history_steps"]),
+            future_steps=int(m["future_steps"]),
+        )  # fmt: skip
     config = SessionConfig(sampler, FeatureConfig(), settings.max_gap_s, settings.max_vehicles)
     store = SessionStore(
         lambda: Session(config),

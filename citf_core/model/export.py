@@ -58,10 +58,31 @@ def build_manifest(
         "lateral_maneuvers": list(LATERAL_MANEUVERS),
         "longitudinal_maneuvers": list(LONGITUDINAL_MANEUVERS),
         "normalization": None if stats is None else stats.to_dict(),
+        # The window sampler the model was trained with (the service and evaluation cut
+        # their inputs with it); the defaults for a model trained on default samples.
+        "sampler_config": sampler_config(config, training_summary),
         "training_summary": training_summary,
         "metrics": metrics,
         "torch_version": torch.__version__,
     }
+
+
+def sampler_config(config: Any, training_summary: dict[str, Any] | None) -> dict[str, Any]:
+    """The sampler configuration of the training data, checked against the model's grid."""
+    from citf_core.sampling import SamplerConfig
+
+    recorded = (training_summary or {}).get("sampler")
+    sampler = (
+        SamplerConfig(**recorded)
+        if recorded
+        else SamplerConfig(
+            dt_s=config.dt_s, history_steps=config.history_steps, future_steps=config.future_steps
+        )
+    )
+    grid = (sampler.dt_s, sampler.history_steps, sampler.future_steps)
+    if grid != (config.dt_s, config.history_steps, config.future_steps):
+        raise ValueError(f"training samples {grid} do not match the model's (dt, H, F)")
+    return sampler.to_dict()
 
 
 def script_model(model: nn.Module) -> torch.jit.ScriptModule:
