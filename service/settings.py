@@ -34,6 +34,8 @@ class ServiceSettings(BaseSettings):
     torch_threads: int = Field(1, ge=1, le=256)
     warmup: bool = True
     log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
+    # Behind a load balancer: answers carry ``X-Replica: <name>`` (empty: no header).
+    replica_name: str = Field("", max_length=64, pattern=r"^[A-Za-z0-9._:-]*$")
 
     @field_validator("log_level", mode="before")
     @classmethod

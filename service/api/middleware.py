@@ -1,4 +1,4 @@
-"""Pure ASGI middleware: body size limit (413) and request metrics by route and status."""
+"""Pure ASGI middleware: body size limit (413), request metrics, the replica header."""
 
 from __future__ import annotations
 
@@ -91,3 +91,23 @@ class RequestMetrics:
 def _route(scope: Scope) -> str:
     route = scope.get("route")
     return getattr(route, "path", None) or "unmatched"
+
+
+class ReplicaHeader:
+    """``X-Replica: name`` on every HTTP answer and WebSocket accept (which replica served)."""
+
+    def __init__(self, app: ASGIApp, name: str) -> None:
+        self.app = app
+        self.header = (b"x-replica", name.encode())
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+
+        async def send_named(message: Message) -> None:
+            if message["type"] in ("http.response.start", "websocket.accept"):
+                message = {**message, "headers": [*message.get("headers", []), self.header]}
+            await send(message)
+
+        await self.app(scope, receive, send_named)

@@ -1,0 +1,98 @@
+"""``citf replay RECORDING --url URL``: stream a recording to the service as an AV stack would.
+
+Each of ``--sessions`` sessions replays one recording of the file (session i takes
+recording i mod R, later ones start ``--offset`` seconds later) as scene snapshots, paced
+at ``--speed`` x real time, over HTTP or one WebSocket per session. A session whose
+replica was lost (404) resumes with the stateless history form. Prints requests, errors
+by status, latency percentiles, the achieved rate and online ADE/FDE of the most likely
+path against the recording's own future; ``--json OUT`` writes the same numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+from pathlib import Path
+from typing import Any
+
+from citf_cli.errors import CliError
+
+
+def register(subparsers: Any) -> None:
+    """Add ``replay`` to the top-level parser."""
+    p = subparsers.add_parser("replay", help="replay a recording against the service",
+                              description=__doc__)  # fmt: skip
+    p.add_argument("recording", type=Path, help="canonical table (.parquet/.csv) or native file")
+    p.add_argument("--url", required=True, help="service base URL, e.g. http://127.0.0.1:8000")
+    p.add_argument("--format", default=None, help="native format (ngsim, highd, commonroad, sumo)")
+    p.add_argument("--sessions", type=int, default=1, help="concurrent sessions (default 1)")
+    p.add_argument("--rate", type=float, default=None, help="snapshots per second per session "
+                   "(default: every frame of the recording)")  # fmt: skip
+    p.add_argument("--speed", type=float, default=1.0, help="x real time (default 1)")
+    p.add_argument("--transport", choices=("http", "ws"), default="http")
+    p.add_argument(
+        "--offset", type=float, default=1.0, help="s between starts on one recording (default 1)"
+    )
+    p.add_argument("--duration", type=float, default=None, help="s of recording per session")
+    p.add_argument("--timeout", type=float, default=10.0, help="s per request (default 10)")
+    p.add_argument("--json", type=Path, default=None, dest="json_out", help="write the summary")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler: load, plan the sessions, replay, print (and write) the summary."""
+    from service.client import ReplayConfig, run_replay, summarize
+    from service.client.replay import plan_sessions
+
+    if args.sessions < 1:
+        raise CliError(f"--sessions must be >= 1, not {args.sessions}")
+    recordings = load_recordings(args.recording, args.format)
+    try:
+        config = ReplayConfig(args.url, args.transport, args.speed, args.rate, args.timeout)
+        plans = plan_sessions(recordings, args.sessions, args.rate, args.offset, args.duration)
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    total = sum(len(p.scenes) for p in plans)
+    result = asyncio.run(_replay(run_replay, plans, config, total, not args.no_progress))
+    summary = summarize(result)
+    print("\n".join(summary.lines()))
+    if args.json_out is not None:
+        args.json_out.write_text(json.dumps(summary.as_dict(), indent=2) + "\n")
+    if summary.requests and summary.ok == 0:
+        raise CliError(f"no request succeeded against {args.url} (errors: {summary.errors})")
+    return 0
+
+
+async def _replay(run_replay: Any, plans: list, config: Any, total: int, progress: bool) -> Any:
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit="req", disable=None if progress else True) as bar:
+        return await run_replay(plans, config, lambda: bar.update(1))
+
+
+def load_recordings(path: Path, fmt: str | None) -> list[Any]:
+    """Every recording of the file as a :class:`service.client.Recording`."""
+    from citf_core.data.sources import make_source
+    from citf_core.data.table import read_track_table
+    from service.client import Recording
+    from service.client.recording import FIELDS
+
+    if not path.exists():
+        raise CliError(f"{path}: no such file or directory")
+    try:
+        table = read_track_table(path) if fmt is None else make_source(fmt).load(path)
+    except (ValueError, OSError) as exc:
+        raise CliError(f"cannot read {path}: {exc}") from exc
+    if len(table) == 0:
+        raise CliError(f"{path}: no rows")
+    return [
+        Recording(
+            str(name),
+            g["t"].to_numpy(float),
+            g["vehicle_id"].to_numpy("int64"),
+            {k: g[k].to_numpy(float) for k in FIELDS},
+        )
+        for name, g in table.groupby("recording", sort=True)
+    ]

@@ -1,0 +1,209 @@
+"""The compose topology from Debian's binaries: two replicas, nginx, Prometheus (loopback).
+
+The tests of this module share one topology and run in file order; the last one kills a
+replica.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import re
+import shutil
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+
+from service.client import Recording, ReplayConfig, run_replay
+from service.client.replay import ReplayResult, SessionPlan
+from tests.ops.servers import (
+    DOCKER,
+    Replica,
+    free_port,
+    start_nginx,
+    start_prometheus,
+    start_replica,
+    stop,
+    wait_ready,
+    wait_until,
+)
+
+pytestmark = [
+    pytest.mark.skipif(shutil.which("nginx") is None and not Path("/usr/sbin/nginx").exists(),
+                       reason="needs the nginx binary (apt-get install nginx; .ci/run does)"),
+    pytest.mark.skipif(shutil.which("prometheus") is None,
+                       reason="needs the prometheus binary (apt-get install prometheus)"),
+]  # fmt: skip
+
+
+@dataclass
+class Topology:
+    replicas: list[Replica]
+    lb_url: str
+    prometheus_url: str
+
+    def replica(self, name: str) -> Replica:
+        return next(r for r in self.replicas if r.name == name)
+
+
+@pytest.fixture(scope="module")
+def topology(model_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Topology]:
+    tmp = tmp_path_factory.mktemp("ops")
+    replicas = [start_replica(model_dir, n, tmp / f"{n}.log") for n in ("citf-a", "citf-b")]
+    procs = [r.proc for r in replicas]
+    try:
+        for r in replicas:
+            wait_ready(r)
+        lb_port = free_port()
+        (tmp / "nginx").mkdir()
+        procs.append(start_nginx(tmp / "nginx", lb_port, [r.port for r in replicas]))
+        (tmp / "prometheus").mkdir()
+        targets = [f"127.0.0.1:{r.port}" for r in replicas]
+        prom, prom_url = start_prometheus(tmp / "prometheus", targets)
+        procs.append(prom)
+        yield Topology(replicas, f"http://127.0.0.1:{lb_port}", prom_url)
+    finally:
+        for p in reversed(procs):
+            stop(p)
+
+
+def landing(lb_url: str, session_ids: list[str]) -> dict[str, str]:
+    """Which replica nginx sends each session id to (GET /v1/sessions/{id}: 404 + X-Replica)."""
+    out = {}
+    with httpx.Client(base_url=lb_url, timeout=5) as c:
+        for sid in session_ids:
+            r = c.get(f"/v1/sessions/{sid}", headers={"X-Session-Id": sid})
+            assert r.status_code == 404, r.text
+            out[sid] = r.headers["X-Replica"]
+    return out
+
+
+def test_sessions_stick_to_one_replica_and_spread_over_both(
+    topology: Topology, recording: Recording
+) -> None:
+    ids = [f"spread-{i}" for i in range(20)]
+    first, again = landing(topology.lb_url, ids), landing(topology.lb_url, ids)
+    assert first == again
+    assert set(first.values()) == {"citf-a", "citf-b"}
+    # The query parameter (the WebSocket's) hashes like the header.
+    with httpx.Client(base_url=topology.lb_url, timeout=5) as c:
+        for sid in ids[:6]:
+            r = c.get("/v1/model", params={"session_id": sid})
+            assert r.headers["X-Replica"] == first[sid]
+    # A real replay, HTTP and WebSocket: every request of a session meets one replica.
+    for transport, some in (("http", ids[:4]), ("ws", ids[4:8])):
+        result = replay(topology, recording, some, transport, duration_s=2.0)
+        for s in result.sessions:
+            assert {r.status for r in s.requests} == {200}
+            assert {r.replica for r in s.requests} == {first[s.session_id]}, s.session_id
+
+
+def test_prometheus_scrapes_both_replicas_and_the_latency_histogram(topology: Topology) -> None:
+    def query(expr: str) -> list[dict]:
+        r = httpx.get(f"{topology.prometheus_url}/api/v1/query", params={"query": expr}, timeout=5)
+        return r.json()["data"]["result"]
+
+    def both_up() -> bool:
+        up = query('up{job="citf"}')
+        return len(up) == 2 and all(s["value"][1] == "1" for s in up)
+
+    wait_until(both_up, 20, "both targets up")
+    with httpx.Client(base_url=topology.lb_url, timeout=5) as c:
+        for sid in (f"prom-{i}" for i in range(8)):
+            body = {
+                "session_id": sid,
+                "timestamp": 1.0,
+                "vehicles": [{"id": 1, "x": 0.0, "y": 0.0}],
+            }
+            assert (
+                c.post("/v1/predict", json=body, headers={"X-Session-Id": sid}).status_code == 200
+            )
+    expr = 'citf_request_duration_seconds_bucket{route="/v1/predict",le="+Inf"}'
+    instances = {f"127.0.0.1:{r.port}" for r in topology.replicas}
+
+    def histogram_scraped() -> bool:
+        series = query(expr)
+        return {s["metric"]["instance"] for s in series if float(s["value"][1]) > 0} == instances
+
+    wait_until(histogram_scraped, 20, "the latency histogram of both replicas scraped")
+    assert len(query('citf_request_duration_seconds_bucket{route="/v1/predict"}')) >= 2 * 12
+
+
+def test_dashboard_names_only_exported_metrics(topology: Topology) -> None:
+    dashboard = json.loads((DOCKER / "grafana" / "dashboards" / "citf.json").read_text())
+    exprs = [t["expr"] for p in dashboard["panels"] for t in p["targets"]]
+    exported = set(re.findall(r"^(citf_\w+?)(?:\{| )", httpx.get(
+        f"{topology.replicas[0].url}/metrics", timeout=5).text, re.M))  # fmt: skip
+    assert len(exprs) >= 10
+    wanted = {"citf_requests_total", "citf_request_duration_seconds_bucket",
+              "citf_inference_seconds_bucket", "citf_feature_update_seconds_bucket",
+              "citf_batch_size_bucket", "citf_queue_depth", "citf_active_sessions"}  # fmt: skip
+    named = {m for e in exprs for m in re.findall(r"\bcitf_\w+", e)}
+    assert wanted <= named
+    assert named <= exported, named - exported
+    for e in exprs:
+        assert named & set(re.findall(r"\bcitf_\w+", e)) or e.startswith("up{"), e
+        r = httpx.get(f"{topology.prometheus_url}/api/v1/query",
+                      params={"query": e.replace("$__rate_interval", "1m")}, timeout=5)  # fmt: skip
+        assert r.json()["status"] == "success", (e, r.text)
+
+
+def test_a_dead_replica_loses_only_its_own_sessions_which_resume_on_the_survivor(
+    topology: Topology, recording: Recording
+) -> None:
+    where = landing(topology.lb_url, [f"fail-{i}" for i in range(30)])
+    victim, survivor = "citf-a", "citf-b"
+    ids = [s for s in where if where[s] == victim][:3] + [s for s in where if where[s] == survivor][
+        :3
+    ]
+    assert len(ids) == 6
+
+    async def replay_and_kill() -> ReplayResult:
+        task = asyncio.create_task(_replay(topology, recording, ids, "http", duration_s=9.0))
+        await asyncio.sleep(4.2 / SPEED)  # every session has its 3 s of history by now
+        topology.replica(victim).proc.kill()
+        return await task
+
+    result = asyncio.run(replay_and_kill())
+    for s in result.sessions:
+        statuses = [r.status for r in s.requests]
+        assert len(s.requests) == len(PLANS_SCENES[s.session_id]), "a snapshot was skipped"
+        if where[s.session_id] == survivor:
+            assert statuses == [200] * len(statuses), s.session_id
+            assert {r.replica for r in s.requests} == {survivor}
+            assert s.resumes == 0 and s.probes == 0
+            continue
+        errors = [st for st in statuses if st != 200]
+        assert set(errors) <= {502}, errors
+        assert errors or s.lost or s.recreated, f"{s.session_id}: the loss went unnoticed"
+        assert s.resumes >= 1, s.session_id
+        after = [r for r in s.requests if r.resumed]
+        assert after and after[0].status == 200 and after[0].replica == survivor
+        assert after[0].predicted == len(recording.vehicles(recording.scenes()[0]))
+        assert s.requests[-1].status == 200 and s.requests[-1].replica == survivor
+        assert s.requests[-1].predicted > 0
+    dead = [s for s in result.sessions if where[s.session_id] == victim]
+    assert any(502 in [r.status for r in s.requests] for s in dead)
+    assert any(s.lost for s in dead)
+
+
+SPEED = 3.0
+PLANS_SCENES: dict[str, list] = {}
+
+
+async def _replay(
+    topology: Topology, recording: Recording, ids: list[str], transport: str, duration_s: float
+) -> ReplayResult:
+    plans = [SessionPlan(sid, recording, recording.scenes(5.0, 0.0, duration_s)) for sid in ids]
+    PLANS_SCENES.update({p.session_id: p.scenes for p in plans})
+    config = ReplayConfig(topology.lb_url, transport, speed=SPEED, rate_hz=5.0)  # type: ignore[arg-type]
+    return await run_replay(plans, config)
+
+
+def replay(
+    topology: Topology, recording: Recording, ids: list[str], transport: str, duration_s: float
+) -> ReplayResult:
+    return asyncio.run(_replay(topology, recording, ids, transport, duration_s))
