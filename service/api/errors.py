@@ -11,6 +11,15 @@ from pydantic import ValidationError
 
 from service.session import InputError
 
+# pydantic names the member of a union that failed in the location; they are not fields.
+_UNION_TAGS = (
+    "int",
+    "str",
+    "constrained-int",
+    "constrained-str",
+    "function-after[_not_empty(), str]",
+)
+
 
 def field_path(loc: tuple[Any, ...] | list[Any]) -> str:
     """('body', 'vehicles', 3, 'x') -> 'vehicles[3].x' (the body prefix dropped)."""
@@ -19,7 +28,7 @@ def field_path(loc: tuple[Any, ...] | list[Any]) -> str:
     for part in parts:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part not in ("int", "str", "constrained-str", "function-after[_not_empty(), str]"):
+        elif part not in _UNION_TAGS:
             out += f".{part}" if out else str(part)
     return out or "body"
 

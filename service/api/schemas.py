@@ -14,7 +14,11 @@ Accel = Annotated[float, Field(ge=-1e3, le=1e3, description="m/s^2, world frame"
 Heading = Annotated[float, Field(ge=-1e3, le=1e3, description="rad, from the world x axis")]
 Size = Annotated[float, Field(gt=0, le=100, description="m")]
 Time = Annotated[float, Field(ge=0, le=1e10, description="s")]
-VehicleKey = StrictInt | Annotated[str, StringConstraints(min_length=1, max_length=64)]
+# Integer ids are bounded to int64: what the JSON encoder and the feature arrays hold.
+VehicleKey = (
+    Annotated[StrictInt, Field(ge=-(2**63), le=2**63 - 1)]
+    | Annotated[str, StringConstraints(min_length=1, max_length=64)]
+)
 SessionId = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9._:-]{1,128}$")]
 
 _STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)

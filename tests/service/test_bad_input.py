@@ -48,6 +48,8 @@ CASES = [
      "vehicles[0].vy"),
     ("unknown target", body(targets=[42]), 422, "targets[0]"),
     ("malformed json", '{"timestamp": 1, "vehicles": [', 422, "body"),
+    ("id beyond int64", body(vehicles=[{"id": -(2**63) - 1, "x": 0.0, "y": 0.0}]), 422,
+     "vehicles[0].id"),
 ]  # fmt: skip
 
 
