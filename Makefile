@@ -34,3 +34,28 @@ bench: setup
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+
+# The shipped default model, end to end (about 1.5 h on the 2-core CPU machine: 3 min of
+# SUMO, 3 min of samples, 45 min of training for CITF and the LSTM baseline side by side).
+# The results of a run are described in docs/results.md.
+DATA := data
+RUNS := runs
+US101 := ../shared/data/ngsim-us101-commonroad
+TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
+TRAIN_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 45 --threads 1 --seed 0
+
+.PHONY: default-model default-data
+default-data: setup
+	$(BIN)/citf data sumo --out $(RUNS)/sumo_30min --minutes 30 --seed 7 --noise-m 0.1 --no-progress
+	$(BIN)/citf data samples $(RUNS)/sumo_30min/tracks.parquet --out $(DATA)/samples-sumo30 \
+		--segment-m 250 --stride 25 --no-progress
+	$(BIN)/citf data convert --format commonroad $(US101) --out $(DATA)/us101.parquet --no-progress
+	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101 --stride 1 \
+		--split-by recording --group-regex 'US101-(\d+)_' --val-groups 13,14 --test-groups 15,16 \
+		--no-progress
+
+default-model: default-data
+	$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model citf --out $(RUNS)/citf-default & \
+	$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model lstm --out $(RUNS)/lstm-default & \
+	wait
+	$(BIN)/citf export $(RUNS)/citf-default/best.pt --out models/citf-default
