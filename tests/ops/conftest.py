@@ -9,9 +9,9 @@ import pytest
 from citf_cli.commands.replay import load_recordings
 from service.client import Recording
 from tests.ops.servers import write_recording
-from tests.service.conftest import model_dir
+from tests.service.conftest import model, model_dir
 
-__all__ = ["model_dir"]
+__all__ = ["model", "model_dir"]
 
 
 @pytest.fixture(scope="session")
