@@ -156,19 +156,22 @@ class IncrementalFeatures:
         pos = frame % (w + 1)
         new_terms = np.stack([terms.critical, terms.tit_fixed, terms.degree], axis=1)
         continuing = s.f_last[rows] == frame - 1
+        sums = s.sums[rows]
         # A vehicle seen at frame-1 holds exactly the window [frame-1-W, frame-1]: only the
         # cell of frame-1-W (which sits where the new frame goes) can expire.
-        cont = rows[continuing]
-        expired = s.ring_frame[cont, pos] == frame - 1 - w
-        s.sums[cont] -= np.where(expired[:, None], s.ring_terms[cont, pos], 0)
-        # Vehicles new or back after a gap: sum the ring cells still inside the window.
-        back = rows[~continuing]
-        inside = s.ring_frame[back] >= frame - w
-        s.sums[back] = np.where(inside[:, :, None], s.ring_terms[back], 0).sum(axis=1)
+        expired = continuing & (s.ring_frame[rows, pos] == frame - 1 - w)
+        if expired.any():
+            sums -= np.where(expired[:, None], s.ring_terms[rows, pos], 0)
+        if not continuing.all():
+            # Vehicles new or back after a gap: sum the ring cells still inside the window.
+            back = rows[~continuing]
+            inside = s.ring_frame[back] >= frame - w
+            sums[~continuing] = np.where(inside[:, :, None], s.ring_terms[back], 0).sum(axis=1)
         s.ring_frame[rows, pos] = frame
         s.ring_terms[rows, pos] = new_terms
-        s.sums[rows] += new_terms
-        return s.sums[rows]
+        sums += new_terms
+        s.sums[rows] = sums
+        return sums
 
     def _advance_centralities(self, rows: np.ndarray, frame: int, c0: np.ndarray) -> np.ndarray:
         s = self._slots
