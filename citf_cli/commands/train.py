@@ -45,6 +45,7 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--threads", type=int, default=None, help="torch threads (0 = torch default)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR/state.pt")
+    p.add_argument("--init", type=Path, default=None, help="start from this checkpoint (fine-tune)")
     p.set_defaults(handler=run)
 
 

@@ -49,6 +49,19 @@ def load_splits(dirs: list[Path], split: str) -> SampleTensors:
     return concat(parts)
 
 
+def _initial_model(
+    cfg: TrainConfig, model_config: dict[str, Any], train: SampleTensors, init: Path | None
+) -> torch.nn.Module:
+    if init is None:
+        return new_model(cfg, model_config, train)
+    from citf_core.model.checkpoint import load_checkpoint
+
+    ckpt = load_checkpoint(init)
+    if ckpt.kind != cfg.model:
+        raise ValueError(f"--init {init} holds a {ckpt.kind!r} model, not {cfg.model!r}")
+    return ckpt.model.train()
+
+
 def train_run(
     data_dirs: list[Path],
     val_dirs: list[Path],
@@ -56,8 +69,13 @@ def train_run(
     cfg: TrainConfig,
     model_config: dict[str, Any],
     resume: bool = False,
+    init: Path | None = None,
 ) -> dict[str, Any]:
-    """Train and return the summary (also written to out_dir/summary.json)."""
+    """Train and return the summary (also written to out_dir/summary.json).
+
+    init: a checkpoint to start from (fine-tuning): its architecture and input statistics
+    are kept, only the optimisation starts afresh.
+    """
     manifests = {str(d): read_samples_manifest(d) for d in {*data_dirs, *val_dirs}}
     world = init_world()
     if cfg.threads:
@@ -76,7 +94,10 @@ def train_run(
         "device": str(world.device),
         "torch_threads": torch.get_num_threads(),
     }
-    trainer = Trainer(new_model(cfg, model_config, train), cfg, out_dir, world, summary)
+    model = _initial_model(cfg, model_config, train, init)
+    if init is not None:
+        summary["init"] = str(init)
+    trainer = Trainer(model, cfg, out_dir, world, summary)
     resumed = trainer.resume() if resume else False
     best = trainer.fit(train, val)
     summary.update(

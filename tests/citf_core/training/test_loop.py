@@ -74,3 +74,29 @@ def test_bad_configs_are_rejected(tmp_path: Path) -> None:
     bad.write_text('{"learning_rate": 1}')
     with pytest.raises(ValueError, match="unknown training config keys"):
         TrainConfig.from_file(bad)
+
+
+def test_init_fine_tunes_from_a_checkpoint(samples_dir: Path, tmp_path: Path) -> None:
+    train_run([samples_dir], [samples_dir], tmp_path / "base", _cfg(1), TINY_CITF)
+    base = load_checkpoint(tmp_path / "base" / "last.pt").model
+    tuned = train_run(
+        [samples_dir],
+        [samples_dir],
+        tmp_path / "tuned",
+        _cfg(1),
+        {},
+        init=tmp_path / "base" / "last.pt",
+    )
+    assert tuned["init"].endswith("last.pt")
+    model = load_checkpoint(tmp_path / "tuned" / "last.pt").model
+    assert model.config == base.config  # the architecture of the checkpoint, not the defaults
+    assert model.normalizer.stats() == base.normalizer.stats()
+    with pytest.raises(ValueError, match="holds a 'citf' model"):
+        train_run(
+            [samples_dir],
+            [samples_dir],
+            tmp_path / "x",
+            TrainConfig(model="lstm", epochs=1),
+            {},
+            init=tmp_path / "base" / "last.pt",
+        )
