@@ -59,3 +59,39 @@ default-model: default-data
 	$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model lstm --out $(RUNS)/lstm-default & \
 	wait
 	$(BIN)/citf export $(RUNS)/citf-default/best.pt --out models/citf-default
+
+# The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
+# one small budget for every run (6 min, one thread, US-101 training scenes only).
+ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 6 --threads 1 --seed 0
+.PHONY: ablations
+ablations: setup
+	for v in A B C D E F; do \
+		$(BIN)/citf train --data $(DATA)/samples-us101 $(ABLATION_ARGS) --ablation $$v \
+			--out $(RUNS)/ablation-$$v > $(RUNS)/ablation-$$v.log 2>&1 & \
+		if [ $$v = B ] || [ $$v = D ] || [ $$v = F ]; then wait; fi; \
+	done
+	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101-25 --stride 1 \
+		--split-by recording --group-regex 'US101-(\d+)_' --val-groups 13,14 --test-groups 15,16 \
+		--fraction 0.25 --no-progress
+	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
+
+# Every evaluation docs/results.md shows (held-out US-101 test scenes 15 and 16), then the page.
+TEST_DATA := --data $(DATA)/samples-us101 --split test
+.PHONY: results
+results: setup
+	mkdir -p $(RUNS)/eval
+	$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --json $(RUNS)/eval/citf.json
+	$(BIN)/citf evaluate --model $(RUNS)/lstm-default/best.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
+	$(BIN)/citf evaluate --model cv $(TEST_DATA) --json $(RUNS)/eval/cv.json
+	$(BIN)/citf evaluate --model ca $(TEST_DATA) --json $(RUNS)/eval/ca.json
+	for k in 3 5 8; do \
+		$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --drop-frames $$k \
+			--json $(RUNS)/eval/citf-drop$$k.json; \
+		$(BIN)/citf evaluate --model cv $(TEST_DATA) --drop-frames $$k --json $(RUNS)/eval/cv-drop$$k.json; \
+	done
+	for v in A B C D E F; do \
+		$(BIN)/citf evaluate --model $(RUNS)/ablation-$$v/best.pt $(TEST_DATA) \
+			--json $(RUNS)/eval/ablation-$$v.json; \
+	done
+	$(BIN)/citf evaluate --model $(RUNS)/citf-25pct/best.pt $(TEST_DATA) --json $(RUNS)/eval/citf-25pct.json
+	$(BIN)/citf report --spec docs/results.spec.json
