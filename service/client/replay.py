@@ -32,6 +32,7 @@ class ReplayConfig:
     speed: float = 1.0
     rate_hz: float | None = None  # None: every frame of the recording
     timeout_s: float = 10.0
+    max_wall_s: float | None = None  # stop sending after this long (bounded load runs)
 
     def __post_init__(self) -> None:
         if not self.url.startswith(("http://", "https://")):
@@ -142,6 +143,8 @@ async def _run_session(
     t_first = plan.scenes[0].t_s
     try:
         for scene in plan.scenes:
+            if config.max_wall_s is not None and time.perf_counter() > wall0 + config.max_wall_s:
+                break
             due = wall0 + (scene.t_s - t_first) / config.speed
             await asyncio.sleep(max(0.0, due - time.perf_counter()))
             if state.suspect:
