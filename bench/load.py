@@ -27,9 +27,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import httpx
 import numpy as np
 import torch
+from _server import serve  # bench/ is on sys.path when run as a script
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from service.client import Recording, ReplayConfig, run_replay, summarize
@@ -77,21 +77,6 @@ async def cell(url: str, sessions: int, rate_hz: float, vehicles: int, seconds: 
     }  # fmt: skip
 
 
-def serve(model: Path, port: int, queue_size: int) -> subprocess.Popen:
-    env = {**os.environ, "CITF_LOG_LEVEL": "warning", "CITF_QUEUE_SIZE": str(queue_size),
-           "CITF_MAX_SESSIONS": "1024"}  # fmt: skip
-    cmd = [sys.executable, "-m", "citf_cli", "serve", "--model", str(model), "--port", str(port)]
-    proc = subprocess.Popen(cmd, env=env)
-    for _ in range(600):
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1).status_code == 200:
-                return proc
-        except httpx.TransportError:
-            time.sleep(0.1)
-    proc.terminate()
-    raise SystemExit("server did not become ready")
-
-
 def machine() -> str:
     cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
                 if ln.startswith("model name")), platform.processor())  # fmt: skip
@@ -119,7 +104,7 @@ def main() -> None:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
-        proc = serve(model, port, args.queue_size)
+        proc = serve(model, port, queue_size=str(args.queue_size), max_sessions="1024")
         url = f"http://127.0.0.1:{port}"
         load_before = os.getloadavg()
         rows = []

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import os
 import socket
 import subprocess
 import sys
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+from _server import serve  # bench/ is on sys.path when run as a script
 
 HZ, N_VEHICLES, WARMUP_S = 10.0, 30, 3.1
 
@@ -61,20 +61,6 @@ async def measure(url: str, sessions: int, seconds: float) -> np.ndarray:
             *(run_session(c, f"b{sessions}-{i}", seconds, out) for i in range(sessions))
         )
     return np.array(out)
-
-
-def serve(model: Path, port: int) -> subprocess.Popen:
-    env = {**os.environ, "CITF_LOG_LEVEL": "warning"}
-    cmd = [sys.executable, "-m", "citf_cli", "serve", "--model", str(model), "--port", str(port)]
-    proc = subprocess.Popen(cmd, env=env)
-    for _ in range(600):
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1).status_code == 200:
-                return proc
-        except httpx.TransportError:
-            time.sleep(0.1)
-    proc.terminate()
-    raise SystemExit("server did not become ready")
 
 
 def main() -> None:

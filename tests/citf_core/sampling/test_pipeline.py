@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from citf_core.data.table import COLUMNS
 from citf_core.features import FeatureConfig
 from citf_core.sampling import SamplerConfig
 from citf_core.sampling.pipeline import SplitRule, write_samples
@@ -37,23 +38,7 @@ def _table(name: str, n: int = 8, seconds: float = 16.0) -> pd.DataFrame:
                     "car",
                 )
             )
-    cols = [
-        "recording",
-        "t",
-        "vehicle_id",
-        "x",
-        "y",
-        "vx",
-        "vy",
-        "ax",
-        "ay",
-        "heading",
-        "length",
-        "width",
-        "lane_id",
-        "vehicle_class",
-    ]
-    return pd.DataFrame(rows, columns=cols)
+    return pd.DataFrame(rows, columns=list(COLUMNS))
 
 
 def test_split_hash_is_deterministic_and_balanced() -> None:

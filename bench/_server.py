@@ -1,0 +1,27 @@
+"""Start a real ``citf serve`` process for the service benchmarks and wait until ready."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+
+def serve(model: Path, port: int, **settings: str) -> subprocess.Popen:
+    """``citf serve`` on 127.0.0.1:port with CITF_* settings (e.g. QUEUE_SIZE="16")."""
+    env = {**os.environ, "CITF_LOG_LEVEL": "warning"}
+    env.update({f"CITF_{k.upper()}": v for k, v in settings.items()})
+    cmd = [sys.executable, "-m", "citf_cli", "serve", "--model", str(model), "--port", str(port)]
+    proc = subprocess.Popen(cmd, env=env)
+    for _ in range(600):
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=1).status_code == 200:
+                return proc
+        except httpx.TransportError:
+            time.sleep(0.1)
+    proc.terminate()
+    raise SystemExit("server did not become ready")
