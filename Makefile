@@ -36,13 +36,13 @@ clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
 # The shipped default model, end to end (about 1.5 h on the 2-core CPU machine: 3 min of
-# SUMO, 3 min of samples, 45 min of training for CITF and the LSTM baseline side by side).
+# SUMO, 3 min of samples, 35 min of training for CITF and the LSTM baseline side by side).
 # The results of a run are described in docs/results.md.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
 TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
-TRAIN_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 45 --threads 1 --seed 0
+TRAIN_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 35 --threads 1 --seed 0
 
 .PHONY: default-model default-data
 default-data: setup

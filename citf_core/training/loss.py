@@ -1,9 +1,12 @@
 """The multi-task training loss: RMSE and NLL weighted by learned uncertainty, plus CE.
 
 Following Kendall et al. (2018), each regression task i gets a learned log-variance s_i
-and contributes exp(-s_i) * L_i + s_i. The NLL of a Gaussian can be negative, where that
-form would drive s_i to -inf; the s_i are therefore bounded to [-limit, limit]
-(TrainConfig.log_var_limit). Regression terms use the mode of the ground-truth maneuver
+and contributes exp(-s_i) * L_i + s_i. The NLL of a Gaussian is negative once the
+predicted sigmas are small, and then that form drives s_i down without bound: the NLL's
+weight exp(-s_i) grows until it drowns the maneuver cross-entropy (seen: weight 20, and a
+most-likely mode worse than constant velocity). The s_i are therefore kept in
+(0, limit) (TrainConfig.log_var_limit) through a sigmoid: a task's weight can fall, never
+exceed 1. Regression terms use the mode of the ground-truth maneuver
 (teacher forcing, as CS-LSTM trains; evaluation never does this). Cross-entropy on the
 lateral and longitudinal maneuver probabilities trains the mode weights.
 """
@@ -40,7 +43,8 @@ class MultiTaskLoss(nn.Module):
 
     def __init__(self, log_var_limit: float = 3.0) -> None:
         super().__init__()
-        self.log_var = nn.Parameter(torch.zeros(2))
+        # Unconstrained; s = limit * sigmoid(.) starts near 0 (weights near 1).
+        self.log_var = nn.Parameter(torch.full((2,), -4.0))
         self.limit = log_var_limit
 
     def forward(
@@ -64,7 +68,7 @@ class MultiTaskLoss(nn.Module):
             return mse + 0.0 * unused, {"mse": float(mse.detach())}
         rmse = mse.clamp(min=1e-12).sqrt()
         nll = masked_mean(bivariate_nll(mu, sigma, rho, batch.future_xy_m), mask)
-        s = self.log_var.clamp(-self.limit, self.limit)
+        s = self.limit * torch.sigmoid(self.log_var)  # in (0, limit), smooth everywhere
         total = torch.exp(-s[0]) * rmse + s[0] + torch.exp(-s[1]) * nll + s[1]
         parts = {"rmse": float(rmse.detach()), "nll": float(nll.detach())}
         if pred.n_modes > 1:
