@@ -73,7 +73,9 @@ class Batch:
                 raise ValueError(f"{name} must have shape {shape}, got {got}")
         if self.future_xy_m is not None:
             if self.future_xy_m.dim() != 3 or self.future_xy_m.shape[0] != b:
-                raise ValueError(f"future_xy_m must be (B, F, 2), got {tuple(self.future_xy_m.shape)}")
+                raise ValueError(
+                    f"future_xy_m must be (B, F, 2), got {tuple(self.future_xy_m.shape)}"
+                )
             f = self.future_xy_m.shape[1]
             for name, shape in (("future_mask", (b, f)), ("lateral", (b,)), ("longitudinal", (b,))):
                 value = getattr(self, name)
