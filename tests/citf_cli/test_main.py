@@ -1,0 +1,31 @@
+"""The ``citf`` dispatcher: every subcommand is registered and explains itself."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from citf_cli.main import build_parser, main
+
+COMMANDS = ("features", "data", "train", "evaluate", "export", "serve", "replay", "report")
+
+
+def test_every_command_is_registered() -> None:
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert set(COMMANDS) <= set(sub.choices)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("command", [*COMMANDS, "data convert", "data sumo", "data samples"])
+def test_help_explains_the_command(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main([*command.split(), "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: citf ") and len(out.splitlines()) > 4
+
+
+def test_no_command_is_a_usage_error() -> None:
+    proc = subprocess.run([sys.executable, "-m", "citf_cli"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "usage" in proc.stderr and "Traceback" not in proc.stderr
