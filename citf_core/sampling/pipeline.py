@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 SAMPLES_SCHEMA_VERSION = 1
+SEGMENT_MARK = "@"  # recording name of a road segment: "<recording>@<start>m"
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,9 @@ class SplitRule:
             return "val"
         if self.val_groups or self.test_groups:
             return "train"
-        return split_of(group if self.by == "recording" else f"{recording}/{vehicle_id}")
+        # A road segment's tracks are pieces of the whole recording's: split them together.
+        whole = recording.split(SEGMENT_MARK)[0]
+        return split_of(group if self.by == "recording" else f"{whole}/{vehicle_id}")
 
 
 def road_segments(
@@ -84,7 +87,7 @@ def road_segments(
     """
     index = np.floor(df["x"].to_numpy() / length_m).astype(np.int64)
     for seg in np.unique(index):
-        yield f"{name}@{int(seg) * length_m:.0f}m", df[index == seg]
+        yield f"{name}{SEGMENT_MARK}{int(seg) * length_m:.0f}m", df[index == seg]
 
 
 @dataclass

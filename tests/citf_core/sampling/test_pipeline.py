@@ -112,3 +112,17 @@ def test_bad_rules_are_value_errors() -> None:
         SplitRule(fraction=0)
     with pytest.raises(ValueError, match="does not match"):
         SplitRule(group_regex=r"X(\d)").group("abc")
+
+
+def test_road_segments_keep_a_vehicle_in_one_split(tmp_path: Path) -> None:
+    from citf_core.sampling.pipeline import road_segments
+
+    df = _table("road", n=30, seconds=30.0)  # vehicles drive through several 100 m segments
+    segments = list(road_segments("road", df, 100.0))
+    assert len(segments) > 3 and all(name.startswith("road@") for name, _ in segments)
+    write_samples(segments, tmp_path, SamplerConfig(), FeatureConfig(), SplitRule(), stride=5)
+    seen: dict[int, str] = {}
+    for split in ("train", "val", "test"):
+        if list((tmp_path / split).glob("*.npz")):
+            for v in load_split(tmp_path, split).tensors["vehicle_id"].tolist():
+                assert seen.setdefault(v, split) == split
