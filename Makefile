@@ -35,14 +35,17 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model, end to end (about 1.5 h on the 2-core CPU machine: 3 min of
-# SUMO, 3 min of samples, 35 min of training for CITF and the LSTM baseline side by side).
+# The shipped default model, end to end (about 45 min of compute on the 2-core CPU machine:
+# 3 min of SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread
+# each: 3 epochs on SUMO + US-101 (~15 min), then 8 min of fine-tuning on US-101 alone).
 # The results of a run are described in docs/results.md.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
 TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
-TRAIN_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 35 --threads 1 --seed 0
+TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0
+TUNE_ARGS := --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
+	--config configs/finetune-us101.json --time-budget-min 8 --threads 1 --seed 0
 
 .PHONY: default-model default-data
 default-data: setup
@@ -55,14 +58,18 @@ default-data: setup
 		--no-progress
 
 default-model: default-data
-	$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model citf --out $(RUNS)/citf-default & \
-	$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model lstm --out $(RUNS)/lstm-default & \
-	wait
-	$(BIN)/citf export $(RUNS)/citf-default/best.pt --out models/citf-default
+	for m in citf lstm; do \
+		$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model $$m --out $(RUNS)/$$m-default & \
+	done; wait
+	for m in citf lstm; do \
+		$(BIN)/citf train $(TUNE_ARGS) --model $$m --init $(RUNS)/$$m-default/last.pt \
+			--out $(RUNS)/$$m-ft & \
+	done; wait
+	$(BIN)/citf export $(RUNS)/citf-ft/best.pt --out models/citf-default
 
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
-# one small budget for every run (6 min, one thread, US-101 training scenes only).
-ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 6 --threads 1 --seed 0
+# one small budget for every run (5 min, one thread, US-101 training scenes only).
+ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 5 --threads 1 --seed 0
 .PHONY: ablations
 ablations: setup
 	for v in A B C D E F; do \
@@ -81,7 +88,7 @@ TEST_DATA := --data $(DATA)/samples-us101 --split test
 results: setup
 	mkdir -p $(RUNS)/eval
 	$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --json $(RUNS)/eval/citf.json
-	$(BIN)/citf evaluate --model $(RUNS)/lstm-default/best.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
+	$(BIN)/citf evaluate --model $(RUNS)/lstm-ft/best.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
 	$(BIN)/citf evaluate --model cv $(TEST_DATA) --json $(RUNS)/eval/cv.json
 	$(BIN)/citf evaluate --model ca $(TEST_DATA) --json $(RUNS)/eval/ca.json
 	for k in 3 5 8; do \
