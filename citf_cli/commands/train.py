@@ -68,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
         if args.resume and not (args.out / "state.pt").exists():
             raise ValueError(f"--resume: no {args.out / 'state.pt'} to resume from")
         summary = train_run(
-            args.data, args.val_data or args.data, args.out, cfg, model_config, args.resume
-        )
+            args.data, args.val_data or args.data, args.out, cfg, model_config, args.resume,
+            args.init,
+        )  # fmt: skip
     except (ValueError, TypeError) as exc:
         raise CliError(" ".join(str(exc).split())) from exc
     best = summary.get("best_val", {})

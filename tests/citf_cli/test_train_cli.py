@@ -1,0 +1,104 @@
+"""``citf train`` and ``citf evaluate`` end to end through the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from citf_cli.main import main
+from citf_core.model.checkpoint import load_checkpoint
+from tests.citf_core.training.conftest import TINY_CITF
+
+
+def _config(tmp_path: Path, **extra: object) -> Path:
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps({"batch_size": 16, "model_config": TINY_CITF, **extra}))
+    return path
+
+
+def test_train_then_fine_tune_then_evaluate(samples_dir: Path, tmp_path: Path) -> None:
+    base, tuned = tmp_path / "base", tmp_path / "tuned"
+    common = ["--data", str(samples_dir), "--threads", "1", "--epochs", "1"]
+    assert main(["train", *common, "--out", str(base), "--config", str(_config(tmp_path))]) == 0
+    args = ["train", *common, "--out", str(tuned), "--init", str(base / "last.pt")]
+    assert main(args) == 0
+    summary = json.loads((tuned / "summary.json").read_text())
+    assert summary["init"] == str(base / "last.pt")
+    # the tuned model kept the tiny architecture of its checkpoint, not the default sizes
+    assert (
+        load_checkpoint(tuned / "last.pt").model.config
+        == load_checkpoint(base / "last.pt").model.config
+    )
+    out = tmp_path / "eval.json"
+    assert (
+        main(
+            [
+                "evaluate",
+                "--model",
+                str(tuned / "best.pt"),
+                "--data",
+                str(samples_dir),
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    result = json.loads(out.read_text())
+    assert result["samples"] > 0 and set(result["rmse_m"]) == {"1", "2", "3", "4", "5"}
+
+
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (["--model", "transformer"], "model must be 'citf' or 'lstm'"),
+        (["--resume"], "no"),
+        (["--init", "missing.pt"], "checkpoint not found"),
+    ],
+)
+def test_bad_training_options_are_one_line_errors(
+    samples_dir: Path,
+    tmp_path: Path,
+    extra: list[str],
+    message: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    args = [
+        "train",
+        "--data",
+        str(samples_dir),
+        "--out",
+        str(tmp_path / "r"),
+        "--epochs",
+        "1",
+        *extra,
+    ]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err, err
+
+
+def test_evaluate_rejects_bad_options(
+    samples_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = ["evaluate", "--model", "cv", "--json", str(tmp_path / "o.json")]
+    assert main([*base, "--data", str(samples_dir), "--drop-frames", "4"]) == 2
+    assert main([*base, "--data", str(tmp_path / "nope")]) == 2
+    assert main([*base, "--data", str(samples_dir), "--format", "xml"]) == 2
+    assert (
+        main(
+            [
+                "evaluate",
+                "--model",
+                "no-such-model",
+                "--data",
+                str(samples_dir),
+                "--json",
+                str(tmp_path / "o.json"),
+            ]
+        )
+        == 2
+    )
+    assert all("Traceback" not in line for line in capsys.readouterr().err.splitlines())
