@@ -68,8 +68,8 @@ default-model: default-data
 	$(BIN)/citf export $(RUNS)/citf-ft/best.pt --out models/citf-default
 
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
-# one small budget for every run (5 min, one thread, US-101 training scenes only).
-ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 5 --threads 1 --seed 0
+# one small budget for every run (4 min, one thread, US-101 training scenes only).
+ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 4 --threads 1 --seed 0
 .PHONY: ablations
 ablations: setup
 	for v in A B C D E F; do \
