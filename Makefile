@@ -35,10 +35,11 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model, end to end (about 45 min of compute on the 2-core CPU machine:
-# 3 min of SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread
-# each: 3 epochs on SUMO + US-101 (~15 min), then 8 min of fine-tuning on US-101 alone).
-# The results of a run are described in docs/results.md.
+# The shipped default model, end to end (about 50 min on the 2-core CPU machine: 3 min of
+# SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread each, in
+# two recipes: "mixed" = 3 epochs on SUMO + US-101 (~15 min) then 8 min of fine-tuning on
+# US-101; "real" = 8 min on US-101 alone. Each model ships the recipe with the better
+# validation ADE (US-101 scenes 13 and 14). docs/results.md describes what came out.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
@@ -46,6 +47,8 @@ TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
 TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0
 TUNE_ARGS := --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
 	--config configs/finetune-us101.json --time-budget-min 8 --threads 1 --seed 0
+BEST_OF = $(BIN)/python -c "import json,sys; r=sys.argv[1:]; \
+	print(min(r, key=lambda d: json.load(open(d + '/summary.json'))['best_val']['ade_m']))"
 
 .PHONY: default-model default-data
 default-data: setup
@@ -64,8 +67,10 @@ default-model: default-data
 	for m in citf lstm; do \
 		$(BIN)/citf train $(TUNE_ARGS) --model $$m --init $(RUNS)/$$m-default/last.pt \
 			--out $(RUNS)/$$m-ft & \
+		$(BIN)/citf train $(TUNE_ARGS) --model $$m --out $(RUNS)/$$m-us101 & \
 	done; wait
-	$(BIN)/citf export $(RUNS)/citf-ft/best.pt --out models/citf-default
+	$(BIN)/citf export $$($(BEST_OF) $(RUNS)/citf-ft $(RUNS)/citf-us101)/best.pt --out models/citf-default
+	cp $$($(BEST_OF) $(RUNS)/lstm-ft $(RUNS)/lstm-us101)/best.pt $(RUNS)/lstm-final.pt
 
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
 # one small budget for every run (4 min, one thread, US-101 training scenes only).
@@ -88,7 +93,7 @@ TEST_DATA := --data $(DATA)/samples-us101 --split test
 results: setup
 	mkdir -p $(RUNS)/eval
 	$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --json $(RUNS)/eval/citf.json
-	$(BIN)/citf evaluate --model $(RUNS)/lstm-ft/best.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
+	$(BIN)/citf evaluate --model $(RUNS)/lstm-final.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
 	$(BIN)/citf evaluate --model cv $(TEST_DATA) --json $(RUNS)/eval/cv.json
 	$(BIN)/citf evaluate --model ca $(TEST_DATA) --json $(RUNS)/eval/ca.json
 	for k in 3 5 8; do \
