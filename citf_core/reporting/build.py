@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from citf_core.reporting.figures import rmse_figure, scene_figure
 from citf_core.reporting.tables import relative_to, rmse_table
@@ -73,7 +74,8 @@ def _examples(spec: dict[str, Any], base: Path, figures: Path, page_dir: Path) -
     lines = ["## Example scenes", "", spec.get("text", ""), ""]
     for k, i in enumerate(picks):
         batch = samples.batch(slice(int(i), int(i) + 1))
-        pred = predict(model.module, batch)
+        with torch.no_grad():
+            pred = predict(model.module, batch)
         p: dict[str, Any] = {
             f: getattr(pred, f)[0].numpy() for f in ("mu_m", "sigma_m", "rho", "mode_prob")
         }
