@@ -90,12 +90,9 @@ def evaluate_model(
     batch_size: int = 512,
 ) -> dict[str, Any]:
     """The metric dict of ``model`` on ``samples``."""
-    torch.set_grad_enabled(False)
-    return evaluate_batches(
-        model.module,
-        batches(samples, batch_size, drop_frames, model.sampler.dt_s),
-        model.sampler.dt_s,
-    )
+    with torch.no_grad():
+        data = batches(samples, batch_size, drop_frames, model.sampler.dt_s)
+        return evaluate_batches(model.module, data, model.sampler.dt_s)
 
 
 def markdown_table(result: dict[str, Any]) -> str:
