@@ -21,6 +21,16 @@ N_BEHAVIOUR = 18
 N_KINEMATICS = 6  # x, y, vx, vy, ax, ay
 LATERAL_MANEUVERS = ("keep", "left", "right")
 LONGITUDINAL_MANEUVERS = ("constant", "brake", "accelerate")
+# The fields a model reads (the rest of a Batch are training targets).
+INPUT_FIELDS = (
+    "kinematics",
+    "safety",
+    "behaviour",
+    "agent_mask",
+    "history_mask",
+    "origin_xy_m",
+    "heading_rad",
+)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from citf_core.batch import Batch
+from citf_core.batch import INPUT_FIELDS, Batch
 from citf_core.model import ExportedModel
 
 PREDICTION_FIELDS = ("mu_m", "sigma_m", "rho", "mode_prob", "lateral_prob", "longitudinal_prob")
@@ -157,16 +157,7 @@ class InferenceWorker:
 def _concat(batches: list[Batch]) -> Batch:
     if len(batches) == 1:
         return batches[0]
-    names = [
-        "kinematics",
-        "safety",
-        "behaviour",
-        "agent_mask",
-        "history_mask",
-        "origin_xy_m",
-        "heading_rad",
-    ]
-    return Batch(**{n: torch.cat([getattr(b, n) for b in batches]) for n in names})
+    return Batch(**{n: torch.cat([getattr(b, n) for b in batches]) for n in INPUT_FIELDS})
 
 
 def _set_result(future: asyncio.Future[InferenceResult], result: InferenceResult) -> None:
