@@ -47,21 +47,22 @@ def add_samples(sub: Any) -> None:
 
 
 def _recordings(paths: list[Path], segment_m: float | None) -> Iterator[tuple[str, pd.DataFrame]]:
-    from citf_core.data.table import read_track_table
+    from citf_core.data.table import iter_recordings
     from citf_core.sampling.pipeline import road_segments
 
     for path in paths:
+        empty = True
         try:
-            df = read_track_table(path)
+            for name, part in iter_recordings(path):
+                empty = False
+                if segment_m:
+                    yield from road_segments(name, part, segment_m)
+                else:
+                    yield name, part
         except (ValueError, OSError) as exc:
             raise CliError(f"{path}: {' '.join(str(exc).split())}") from exc
-        if df.empty:
+        if empty:
             raise CliError(f"{path}: the table has no rows")
-        for name, part in df.groupby("recording", sort=True):
-            if segment_m:
-                yield from road_segments(str(name), part, segment_m)
-            else:
-                yield str(name), part
 
 
 def run_samples(args: argparse.Namespace) -> int:

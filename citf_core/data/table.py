@@ -26,6 +26,7 @@ track appear in increasing time; writers sort by ``(recording, vehicle_id, t)``.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -196,6 +197,31 @@ def read_track_table(path: Path) -> pd.DataFrame:
     df = coerce_track_table(raw)
     validate_track_table(df)
     return df
+
+
+def iter_recordings(path: Path) -> Iterator[tuple[str, pd.DataFrame]]:
+    """(name, validated table) per recording of a canonical file, one in memory at a time.
+
+    Parquet is read recording by recording (a filtered scan, so memory is bounded by the
+    largest recording); a CSV has no index to filter by and is read whole first.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".parquet":
+        df = read_track_table(path)
+        for name, part in df.groupby("recording", sort=True):
+            yield str(name), part
+        return
+    import pyarrow.parquet as pq
+
+    try:
+        names = pq.read_table(path, columns=["recording"]).column("recording").unique()
+    except Exception as exc:  # pyarrow raises several types for a missing column or a bad file
+        raise ValueError(f"{path}: cannot read parquet: {exc}") from exc
+    for name in sorted(str(n) for n in names.to_pylist()):
+        raw = pd.read_parquet(path, filters=[("recording", "==", name)])
+        df = coerce_track_table(raw)
+        validate_track_table(df)
+        yield name, df
 
 
 def write_track_table(df: pd.DataFrame, path: Path) -> None:

@@ -83,3 +83,21 @@ def test_round_trip_keeps_dtypes_and_missing_lanes(tmp_path: Path, suffix: str) 
 def test_unknown_extension_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown table format"):
         write_track_table(make_table(), tmp_path / "tracks.txt")
+
+
+def test_iter_recordings_reads_one_recording_at_a_time(tmp_path: Path) -> None:
+    from citf_core.data.table import iter_recordings, read_track_table
+    from tests.citf_core.sampling.test_pipeline import _table
+
+    both = pd.concat(
+        [_table("b", n=2, seconds=2.0), _table("a", n=3, seconds=2.0)], ignore_index=True
+    )
+    for suffix in (".parquet", ".csv"):
+        path = tmp_path / f"t{suffix}"
+        write_track_table(both, path)
+        whole = read_track_table(path)
+        parts = list(iter_recordings(path))
+        assert [name for name, _ in parts] == ["a", "b"]
+        for name, part in parts:
+            expected = whole[whole["recording"] == name].reset_index(drop=True)
+            pd.testing.assert_frame_equal(part.reset_index(drop=True), expected)
