@@ -6,7 +6,8 @@ from pathlib import Path
 from typing import Any
 
 from citf_core.features import FeatureConfig
-from citf_core.sampling import SamplerConfig, grid_recording, make_samples
+from citf_core.sampling import SamplerConfig, make_samples
+from citf_core.sampling.recording import grid_recording_of_table
 from citf_core.sampling.shards import SampleTensors, load_split, sample_arrays, tensors_from_arrays
 
 TABLE_FORMATS = ("samples", "table")
@@ -26,15 +27,7 @@ def _recording_samples(
 ) -> list[dict]:
     parts = []
     for name, part in df.groupby("recording", sort=True):
-        rec = grid_recording(
-            str(name),
-            part["t"].to_numpy(float),
-            part["vehicle_id"].to_numpy("int64"),
-            part[["x", "y", "vx", "vy", "ax", "ay"]].to_numpy(float),
-            part["heading"].to_numpy(float),
-            part["lane_id"].astype("Float64").to_numpy(float, na_value=float("nan")),
-            sampler.dt_s,
-        )
+        rec = grid_recording_of_table(str(name), part, sampler.dt_s)
         parts += [sample_arrays(s) for s in make_samples(rec, sampler, features, stride=stride)]
     return parts
 

@@ -90,9 +90,8 @@ def evaluate_model(
     batch_size: int = 512,
 ) -> dict[str, Any]:
     """The metric dict of ``model`` on ``samples``."""
-    with torch.no_grad():
-        data = batches(samples, batch_size, drop_frames, model.sampler.dt_s)
-        return evaluate_batches(model.module, data, model.sampler.dt_s)
+    data = batches(samples, batch_size, drop_frames, model.sampler.dt_s)
+    return evaluate_batches(model.module, data, model.sampler.dt_s)  # runs under no_grad
 
 
 def markdown_table(result: dict[str, Any]) -> str:

@@ -16,7 +16,7 @@ from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.maker import SampleSet, make_samples
 from citf_core.sampling.missing import drop_and_refill
-from citf_core.sampling.recording import grid_recording
+from citf_core.sampling.recording import grid_recording_of_table
 from citf_core.sampling.shards import SPLITS, ShardWriter, keep_fraction, sample_arrays, split_of
 
 if TYPE_CHECKING:
@@ -122,15 +122,7 @@ def write_samples(
     counts = _Counts()
     for name, df in recordings:
         counts.recordings.append(name)
-        rec = grid_recording(
-            name,
-            df["t"].to_numpy(np.float64),
-            df["vehicle_id"].to_numpy(np.int64),
-            df[["x", "y", "vx", "vy", "ax", "ay"]].to_numpy(np.float64),
-            df["heading"].to_numpy(np.float64),
-            df["lane_id"].astype("Float64").to_numpy(np.float64, na_value=np.nan),
-            sampler.dt_s,
-        )
+        rec = grid_recording_of_table(name, df, sampler.dt_s)
         for samples in make_samples(rec, sampler, features, stride=stride):
             _route(samples, rule, writers, counts, drop_frames, sampler.dt_s)
         if progress is not None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -70,4 +71,17 @@ def grid_recording(
     heading = np.angle(np.exp(1j * vals[:, 6]))  # wrap back to (-pi, pi]
     return GridRecording(
         name, dt_s, ids.astype(np.int64), ks, vals[:, :6], heading, lanes.astype(np.float64)
+    )
+
+
+def grid_recording_of_table(name: str, df: Any, dt_s: float) -> GridRecording:
+    """:func:`grid_recording` of the rows of one recording of a canonical table (DataFrame)."""
+    return grid_recording(
+        name,
+        df["t"].to_numpy(np.float64),
+        df["vehicle_id"].to_numpy(np.int64),
+        df[["x", "y", "vx", "vy", "ax", "ay"]].to_numpy(np.float64),
+        df["heading"].to_numpy(np.float64),
+        df["lane_id"].astype("Float64").to_numpy(np.float64, na_value=np.nan),
+        dt_s,
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
+from citf_core.batch import INPUT_FIELDS
 from citf_core.model import CITF, CITFConfig, count_parameters, parameter_table, predict
 from citf_core.model.losses import mixture_nll
 
@@ -80,20 +81,7 @@ def test_wrong_history_length_is_refused(make_batch) -> None:
 
 def test_empty_batch_is_refused_clearly(make_batch) -> None:
     batch = make_batch(batch=2)
-    empty = type(batch)(
-        *(
-            getattr(batch, n)[:0]
-            for n in (
-                "kinematics",
-                "safety",
-                "behaviour",
-                "agent_mask",
-                "history_mask",
-                "origin_xy_m",
-                "heading_rad",
-            )
-        )
-    )
+    empty = type(batch)(*(getattr(batch, n)[:0] for n in INPUT_FIELDS))
     with pytest.raises(ValueError, match="no targets"):
         predict(CITF(CITFConfig()), empty)
 
