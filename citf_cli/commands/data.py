@@ -44,28 +44,9 @@ def _add_convert(sub: Any) -> None:
 
 
 def _make_source(args: argparse.Namespace) -> Any:
-    progress = not args.no_progress
-    if args.format == "ngsim":
-        from citf_core.data.sources.ngsim import NgsimSource
+    from citf_core.data.sources import make_source
 
-        return NgsimSource(progress=progress)
-    if args.format == "highd":
-        from citf_core.data.sources.highd import HighdSource
-
-        return HighdSource(progress=progress)
-    if args.format == "commonroad":
-        from citf_core.data.sources.commonroad import CommonRoadSource
-
-        return CommonRoadSource(progress=progress)
-    from citf_core.data.sources.sumo_fcd import (
-        SumoFcdSource,
-        lane_ids_from_net,
-        read_vtype_sizes,
-    )
-
-    sizes = read_vtype_sizes(args.sumo_vtypes) if args.sumo_vtypes else None
-    lanes = lane_ids_from_net(args.sumo_net) if args.sumo_net else None
-    return SumoFcdSource(sizes, lanes, progress=progress)
+    return make_source(args.format, not args.no_progress, args.sumo_vtypes, args.sumo_net)
 
 
 def _run_convert(args: argparse.Namespace) -> int:

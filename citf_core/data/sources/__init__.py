@@ -1,12 +1,19 @@
 """One adapter per native data format, all behind :class:`~.base.TrackSource`."""
 
+from pathlib import Path
+
 from citf_core.data.sources.base import ConversionReport, TrackSource
 
 NATIVE_FORMATS = ("ngsim", "highd", "commonroad", "sumo")
 
 
-def make_source(fmt: str, progress: bool = False) -> TrackSource:
-    """The adapter of a native format (SUMO FCD without vType sizes or lane ids)."""
+def make_source(
+    fmt: str,
+    progress: bool = False,
+    sumo_vtypes: Path | None = None,
+    sumo_net: Path | None = None,
+) -> TrackSource:
+    """The adapter of a native format; SUMO FCD optionally with its vType file and net."""
     if fmt == "ngsim":
         from citf_core.data.sources.ngsim import NgsimSource
 
@@ -20,9 +27,15 @@ def make_source(fmt: str, progress: bool = False) -> TrackSource:
 
         return CommonRoadSource(progress=progress)
     if fmt == "sumo":
-        from citf_core.data.sources.sumo_fcd import SumoFcdSource
+        from citf_core.data.sources.sumo_fcd import (
+            SumoFcdSource,
+            lane_ids_from_net,
+            read_vtype_sizes,
+        )
 
-        return SumoFcdSource(None, None, progress=progress)
+        sizes = read_vtype_sizes(sumo_vtypes) if sumo_vtypes else None
+        lanes = lane_ids_from_net(sumo_net) if sumo_net else None
+        return SumoFcdSource(sizes, lanes, progress=progress)
     raise ValueError(f"unknown format {fmt!r}; choose from {', '.join(NATIVE_FORMATS)}")
 
 
