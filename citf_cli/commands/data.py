@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from citf_cli.data_balance import add_val_groups
 from citf_cli.data_samples import add_samples
 from citf_cli.errors import CliError
 
@@ -154,4 +155,9 @@ def _one_line(exc: BaseException) -> str:
     return text or type(exc).__name__
 
 
-SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (_add_convert, _add_sumo, add_samples)
+SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
+    _add_convert,
+    _add_sumo,
+    add_samples,
+    add_val_groups,
+)
