@@ -61,9 +61,13 @@ class CITF(nn.Module):
             if self.behaviour is not None and self.embed_behaviour is not None:
                 o_behaviour = self.behaviour(behaviour, o_safety, valid)
                 streams.append(self.embed_behaviour(o_behaviour))
-        pooled = priority_inputs(
-            self.normalizer.kinematics(kinematics), valid, self.relative_priority
-        )
+        if self.normalizer.legacy_priority:  # statistics fit before priority_scale existed
+            pooled = priority_inputs(
+                self.normalizer.kinematics(kinematics), valid, self.relative_priority
+            )
+        else:
+            raw = priority_inputs(kinematics, valid, self.relative_priority)
+            pooled = self.normalizer.priority(raw, self.relative_priority)
         streams.append(self.embed_priority(self.priority(zero_invalid(pooled, valid), valid)))
         return streams
 

@@ -13,10 +13,18 @@ Safety transform (channels ttc, tet, tit, srp, drv of ``FEATURES.md``):
 Behaviour transform: log1p (all 18 criteria are non-negative; BTI/BCI divide by dt and
     dt^2, so raw values span orders of magnitude).
 Kinematics: no transform.
+Priority inputs (S_i and P_i0 of eqs. 28-29, built from *raw* kinematics): divided by their
+    root mean square over observed entries, without a shift, so that "unobserved" stays 0.
+    Differences of standardised kinematics (the earlier reading) put the target's speed
+    and speed changes at ~0.1 and ~0.04 units, too faint to learn maneuvers from in a short
+    budget; RMS scaling puts them near 1. ``priority_scale`` holds 18 values: S (6), P
+    relative to the target (6), P absolute (6, ablation Model C). Statistics written before
+    it existed have none, and the model then runs the earlier reading (``legacy_priority``).
 """
 
 # No `from __future__ import annotations` here: TorchScript reads the buffer annotations
 # of InputNormalizer at run time and cannot resolve them as strings.
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +34,7 @@ from torch import Tensor, nn
 from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY
 
 _STD_FLOOR = 1e-6
+N_PRIORITY_SCALE = 3 * N_KINEMATICS  # S, P relative, P absolute
 
 
 def transform_safety(safety: Tensor, ttc_max_s: float, log_floor: float = 1e-3) -> Tensor:
@@ -51,6 +60,7 @@ class Normalization:
     behaviour_mean: tuple[float, ...] = (0.0,) * N_BEHAVIOUR
     behaviour_std: tuple[float, ...] = (1.0,) * N_BEHAVIOUR
     ttc_max_s: float = 10.0
+    priority_scale: tuple[float, ...] = ()  # () = legacy (see module doc)
 
     def __post_init__(self) -> None:
         sizes = {"kinematics": N_KINEMATICS, "safety": N_SAFETY, "behaviour": N_BEHAVIOUR}
@@ -65,6 +75,11 @@ class Normalization:
                 raise ValueError(f"{group}_std must be positive")
         if self.ttc_max_s <= 0:
             raise ValueError("ttc_max_s must be positive")
+        scale = self.priority_scale
+        if scale and len(scale) != N_PRIORITY_SCALE:
+            raise ValueError(f"priority_scale needs {N_PRIORITY_SCALE} values, got {len(scale)}")
+        if scale and not all(math.isfinite(v) and v > 0 for v in scale):
+            raise ValueError("priority_scale must be positive and finite")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able record (lists of floats)."""
@@ -88,6 +103,24 @@ def _masked_stats(values: Tensor, valid: Tensor) -> tuple[tuple[float, ...], tup
     return tuple(flat.mean(dim=0).tolist()), tuple(std.tolist())
 
 
+def _masked_rms(values: Tensor, valid: Tensor) -> tuple[float, ...]:
+    """values (..., C), valid (...) bool -> per-channel root mean square (floored)."""
+    flat = values.reshape(-1, values.shape[-1])[valid.reshape(-1)].double()
+    if flat.shape[0] < 1:
+        raise ValueError("need observed steps of at least two agents to fit priority scales")
+    return tuple(flat.pow(2).mean(dim=0).sqrt().clamp(min=_STD_FLOOR).tolist())
+
+
+def priority_scales(kinematics: Tensor, valid: Tensor) -> tuple[float, ...]:
+    """RMS of S (first differences), P relative and P absolute over observed entries:
+    raw kinematics (B, N, H, 6), valid (B, N, H) -> 18 floats (see module doc)."""
+    step_ok = valid[:, :, 1:] & valid[:, :, :-1]
+    s = _masked_rms(kinematics[:, :, 1:] - kinematics[:, :, :-1], step_ok)
+    pair_ok = (valid & valid[:, :1])[:, 1:]  # the target's own P is 0 by definition
+    p_rel = _masked_rms(kinematics[:, 1:] - kinematics[:, :1], pair_ok)
+    return s + p_rel + _masked_rms(kinematics, valid)
+
+
 def fit_normalization(
     kinematics: Tensor, safety: Tensor, behaviour: Tensor, valid: Tensor, ttc_max_s: float
 ) -> "Normalization":
@@ -95,7 +128,8 @@ def fit_normalization(
     k_mean, k_std = _masked_stats(kinematics, valid)
     s_mean, s_std = _masked_stats(transform_safety(safety, ttc_max_s), valid)
     b_mean, b_std = _masked_stats(transform_behaviour(behaviour), valid)
-    return Normalization(k_mean, k_std, s_mean, s_std, b_mean, b_std, ttc_max_s)
+    scale = priority_scales(kinematics, valid)
+    return Normalization(k_mean, k_std, s_mean, s_std, b_mean, b_std, ttc_max_s, scale)
 
 
 class InputNormalizer(nn.Module):
@@ -107,10 +141,14 @@ class InputNormalizer(nn.Module):
     safety_std: torch.Tensor
     behaviour_mean: torch.Tensor
     behaviour_std: torch.Tensor
+    priority_scale: torch.Tensor
 
     def __init__(self, stats: Normalization) -> None:
         super().__init__()
         self.ttc_max_s = float(stats.ttc_max_s)
+        self.legacy_priority = not stats.priority_scale
+        scale = stats.priority_scale or (1.0,) * N_PRIORITY_SCALE
+        self.register_buffer("priority_scale", torch.tensor(scale, dtype=torch.float32))
         for group in ("kinematics", "safety", "behaviour"):
             for kind in ("mean", "std"):
                 name = f"{group}_{kind}"
@@ -128,6 +166,12 @@ class InputNormalizer(nn.Module):
         """(..., 18) raw -> (..., 18) transformed and standardised."""
         return (transform_behaviour(x) - self.behaviour_mean) / self.behaviour_std
 
+    def priority(self, pooled: Tensor, relative: bool) -> Tensor:
+        """(..., 12) raw S ‖ P (eqs. 28-29) -> (..., 12) divided by their RMS scales."""
+        scale = self.priority_scale  # 6 = N_KINEMATICS (TorchScript reads no globals)
+        p_scale = scale[6:12] if relative else scale[12:]
+        return pooled / torch.cat([scale[:6], p_scale])
+
     def stats(self) -> Normalization:
         """The statistics as the typed dataclass (for manifests and checkpoints)."""
         values = {
@@ -135,4 +179,5 @@ class InputNormalizer(nn.Module):
             for g in ("kinematics", "safety", "behaviour")
             for k in ("mean", "std")
         }
-        return Normalization(**values, ttc_max_s=self.ttc_max_s)
+        scale = () if self.legacy_priority else tuple(self.priority_scale.tolist())
+        return Normalization(**values, ttc_max_s=self.ttc_max_s, priority_scale=scale)

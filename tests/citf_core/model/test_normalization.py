@@ -67,3 +67,35 @@ def test_too_little_data_is_refused() -> None:
         fit_normalization(
             x, x[..., :5], torch.zeros(1, 1, 2, 18), torch.tensor([[[True, False]]]), 10.0
         )
+
+
+def test_priority_scales_bring_differences_and_offsets_to_unit_rms() -> None:
+    from citf_core.model.priority import priority_inputs
+
+    g = torch.Generator().manual_seed(1)
+    kin = torch.randn(8, 4, 16, 6, generator=g).cumsum(dim=2) * 0.3 + 20.0
+    valid = torch.rand(8, 4, 16, generator=g) > 0.1
+    stats = fit_normalization(
+        kin, kin[..., :5], kin[..., :1].repeat(1, 1, 1, 18).abs(), valid, 10.0
+    )
+    assert len(stats.priority_scale) == 18
+    norm = InputNormalizer(stats)
+    assert not norm.legacy_priority
+    for relative in (True, False):
+        pooled = norm.priority(priority_inputs(kin, valid, relative), relative)
+        s_ok = valid[:, :, 1:] & valid[:, :, :-1]
+        s = pooled[:, :, 1:, :6][s_ok]
+        assert torch.allclose(s.pow(2).mean(dim=0).sqrt(), torch.ones(6), atol=1e-3)
+        p_ok = (valid & valid[:, :1])[:, 1:] if relative else valid
+        p = (pooled[:, 1:, :, 6:] if relative else pooled[..., 6:])[p_ok]
+        assert torch.allclose(p.pow(2).mean(dim=0).sqrt(), torch.ones(6), atol=1e-3)
+
+
+def test_statistics_without_priority_scale_run_the_legacy_reading() -> None:
+    legacy = Normalization()
+    assert InputNormalizer(legacy).legacy_priority
+    assert InputNormalizer(legacy).stats() == legacy
+    with pytest.raises(ValueError, match="priority_scale needs 18"):
+        Normalization(priority_scale=(1.0,) * 12)
+    with pytest.raises(ValueError, match="positive"):
+        Normalization(priority_scale=(0.0,) * 18)
