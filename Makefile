@@ -39,10 +39,14 @@ clean:
 # SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread each, in
 # two recipes: "mixed" = 3 epochs on SUMO + US-101 (~15 min) then 8 min of fine-tuning on
 # US-101; "real" = 8 min on US-101 alone. Each model ships the recipe with the better
-# validation ADE (US-101 scenes 13 and 14). docs/results.md describes what came out.
+# validation ADE (US-101 scenes $(VAL_GROUPS)). docs/results.md describes what came out.
+# The validation scenes are the ones `citf data val-groups` picks by maneuver mix (labels
+# only; docs/data.md): a split by scene number alone (13, 14) held 27 speed changes in
+# 4,118 windows, so it selected checkpoints for steady traffic.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
+VAL_GROUPS := 3,6,12
 TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
 TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0
 TUNE_ARGS := --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
@@ -50,17 +54,21 @@ TUNE_ARGS := --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
 BEST_OF = $(BIN)/python -c "import json,sys; r=sys.argv[1:]; \
 	print(min(r, key=lambda d: json.load(open(d + '/summary.json'))['best_val']['ade_m']))"
 
-.PHONY: default-model default-data
+.PHONY: default-model default-data train-default
 default-data: setup
 	$(BIN)/citf data sumo --out $(RUNS)/sumo_30min --minutes 30 --seed 7 --noise-m 0.1 --no-progress
 	$(BIN)/citf data samples $(RUNS)/sumo_30min/tracks.parquet --out $(DATA)/samples-sumo30 \
 		--segment-m 250 --stride 25 --no-progress
 	$(BIN)/citf data convert --format commonroad $(US101) --out $(DATA)/us101.parquet --no-progress
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101 --stride 1 \
-		--split-by recording --group-regex 'US101-(\d+)_' --val-groups 13,14 --test-groups 15,16 \
+		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
 		--no-progress
 
 default-model: default-data
+	$(MAKE) train-default
+
+# The training part of default-model alone, on data that default-data made.
+train-default: setup
 	for m in citf lstm; do \
 		$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model $$m --out $(RUNS)/$$m-default & \
 	done; wait
@@ -83,7 +91,7 @@ ablations: setup
 		if [ $$v = B ] || [ $$v = D ] || [ $$v = F ]; then wait; fi; \
 	done
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101-25 --stride 1 \
-		--split-by recording --group-regex 'US101-(\d+)_' --val-groups 13,14 --test-groups 15,16 \
+		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
 		--fraction 0.25 --no-progress
 	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
 
