@@ -41,7 +41,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         limit_blas_threads(1)
         torch.set_num_threads(settings.torch_threads)
-        loaded = model or load_exported(settings.model_path)
+        loaded = (model or load_exported(settings.model_path)).split_rows(settings.inference_parts)
         predictor = build_predictor(settings, loaded, metrics)
         app.state.predictor, app.state.store = predictor, predictor.store
         predictor.worker.start()

@@ -32,6 +32,9 @@ class ServiceSettings(BaseSettings):
     queue_size: int = Field(64, ge=1)
     retry_after_s: int = Field(1, ge=1)
     torch_threads: int = Field(1, ge=1, le=256)
+    # Row chunks of a batch run as parallel TorchScript tasks (inter-op, one join per
+    # forward); 1 runs each batch in one piece. See docs/performance.md.
+    inference_parts: int = Field(2, ge=1, le=64)
     warmup: bool = True
     log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
     # Behind a load balancer: answers carry ``X-Replica: <name>`` (empty: no header).

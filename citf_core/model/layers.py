@@ -104,7 +104,8 @@ def gaussian_params(raw: Tensor, mu_scale_m: float = 1.0) -> tuple[Tensor, Tenso
     sigma = softplus + 1e-3 m rather than exp: exp of an untrained head overflows the NLL.
     """
     mu = raw[..., 0:2] * mu_scale_m
-    sigma = nn.functional.softplus(raw[..., 2:4]) + 1e-3
+    # softplus on a strided slice takes a slow elementwise path (~3x on CPU): copy first
+    sigma = nn.functional.softplus(raw[..., 2:4].contiguous()) + 1e-3
     rho = torch.tanh(raw[..., 4]) * (1.0 - 1e-4)
     return mu, sigma, rho
 

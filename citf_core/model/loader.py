@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,15 @@ class ExportedModel:
     def mode_names(self) -> tuple[str, ...]:
         """Names of the M output modes."""
         return tuple(self.manifest["mode_names"])
+
+    def split_rows(self, parts: int, min_rows: int = 4) -> ExportedModel:
+        """The same model running row chunks of each batch in ``parts`` parallel TorchScript
+        tasks (see :mod:`citf_core.model.parallel`); ``parts = 1`` returns self."""
+        if parts == 1:
+            return self
+        from citf_core.model.parallel import row_split
+
+        return replace(self, module=row_split(self.module, parts, min_rows))
 
     def predict(self, batch: Batch) -> Prediction:
         """Run the model on a Batch (no gradients)."""
