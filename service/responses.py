@@ -11,6 +11,10 @@ from service.inference import InferenceResult, world_paths
 from service.session import SessionConfig, TargetInputs
 
 _POINT_KEYS = ("t", "x", "y", "sigma_x", "sigma_y", "rho")
+# Path numbers to 1e-6 (m, s, or unitless rho): far below any prediction's sigma, and the
+# shortest repr of a rounded float is ~10 digits instead of 17, so a 30-vehicle response
+# shrinks from ~1 MB to ~0.6 MB (and t reads 0.6, not 0.6000000000000001).
+_DECIMALS = 6
 
 
 def build_objects(
@@ -30,9 +34,19 @@ def build_objects(
     )  # fmt: skip
     steps = paths.xy_m.shape[2]
     t = np.broadcast_to((np.arange(1, steps + 1) * dt)[None, None], paths.rho.shape)
-    table = np.stack(
-        [t, paths.xy_m[..., 0], paths.xy_m[..., 1], paths.sigma_x_m, paths.sigma_y_m, paths.rho],
-        -1,
+    table = np.round(
+        np.stack(
+            [
+                t,
+                paths.xy_m[..., 0],
+                paths.xy_m[..., 1],
+                paths.sigma_x_m,
+                paths.sigma_y_m,
+                paths.rho,
+            ],
+            -1,
+        ),
+        _DECIMALS,
     ).tolist()  # (B, M, F, 6) as lists: one conversion for the whole response
     mode_prob = a["mode_prob"].tolist()
     labels = [_mode_labels(name) for name in mode_names]
