@@ -15,6 +15,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from citf_core.features import FeatureConfig
+from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
 from citf_core.runtime import limit_blas_threads
@@ -41,6 +42,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         limit_blas_threads(1)
+        compile_kernels()  # the feature loops: seconds on a cold cache, not on a request
         torch.set_num_threads(settings.torch_threads)
         loaded = (model or load_exported(settings.model_path)).split_rows(settings.inference_parts)
         predictor = build_predictor(settings, loaded, metrics)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from citf_core.features.config import FeatureConfig
+from citf_core.features.kernels import pairwise_kernel
 
 FloatArray = np.ndarray
 
@@ -34,28 +35,6 @@ class PairwiseSafety:
     distance_m: FloatArray
 
 
-def _check_coincident(dist_sq: FloatArray, ids: Sequence[object] | np.ndarray, frame: int) -> None:
-    n = dist_sq.shape[0]
-    if np.count_nonzero(dist_sq == 0.0) > n:  # more zeros than the diagonal
-        zero = dist_sq == 0.0
-        np.fill_diagonal(zero, False)
-        i, j = np.argwhere(zero)[0]
-        raise ValueError(f"coincident vehicles {ids[i]} and {ids[j]} at frame {frame} (distance 0)")
-
-
-def _diff(values: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """(N, 2) -> the (N, N) x and y components of values_i - values_j."""
-    x, y = values[:, 0], values[:, 1]
-    return x[:, None] - x[None, :], y[:, None] - y[None, :]
-
-
-def _min_ratio(num: FloatArray, den: FloatArray, mask: np.ndarray) -> FloatArray:
-    """(N,) min over j of num/den where mask, +inf where a row has none."""
-    ratio = np.full(num.shape, np.inf)
-    np.divide(num, den, out=ratio, where=mask)
-    return ratio.min(axis=1, initial=np.inf)
-
-
 def pairwise_safety(
     pos_m: FloatArray,
     vel_mps: FloatArray,
@@ -68,25 +47,17 @@ def pairwise_safety(
 
     pos_m, vel_mps, acc_mps2: (N, 2). ids: N vehicle ids (only for error messages).
     Raises ValueError naming the two ids and the frame if two vehicles coincide.
+    The loops are :func:`citf_core.features.kernels.pairwise_kernel`.
     """
-    # Component-wise (N, N) arrays: cheaper than (N, N, 2) einsums at scene sizes.
-    dx, dy = _diff(pos_m)
-    dvx, dvy = _diff(vel_mps)
-    dax, day = _diff(acc_mps2)
-    dist_sq = dx * dx + dy * dy
-    _check_coincident(dist_sq, ids, frame)
-    dist = np.sqrt(dist_sq)
-    adjacency = dist <= config.graph_radius_m
-    np.fill_diagonal(adjacency, False)
-    pv = dx * dvx + dy * dvy  # dp . dv: negative while closing in
-    pa = dx * dax + dy * day
-    closing = adjacency & (pv < 0.0)
-    # TTC_ij = -d / (pv / d) = -d^2 / pv, finite only while closing in.
-    ttc = np.minimum(config.ttc_max_s, _min_ratio(-dist_sq, pv, closing))
-    # R = exp(-q) is largest where q is smallest, and q > 0 exactly where dp . dv < 0, so
-    # srp = exp(-min q) over the neighbours with q > 0 (exp(-inf) = 0 when there is none).
-    dv_sq = dvx * dvx + dvy * dvy
-    srp = np.exp(-_min_ratio(-pv, dv_sq, closing & (dv_sq > config.eps)))
-    da_sq = dax * dax + day * day
-    drv = np.exp(-_min_ratio(-pa, da_sq, adjacency & (pa < 0.0) & (da_sq > config.eps)))
+    pos, vel, acc = (np.ascontiguousarray(a, dtype=np.float64) for a in (pos_m, vel_mps, acc_mps2))
+    ttc, srp, drv, adjacency, dist, i, j = pairwise_kernel(
+        pos,
+        vel,
+        acc,
+        float(config.graph_radius_m),
+        float(config.ttc_max_s),
+        float(config.eps),
+    )
+    if i >= 0:
+        raise ValueError(f"coincident vehicles {ids[i]} and {ids[j]} at frame {frame} (distance 0)")
     return PairwiseSafety(ttc, srp, drv, adjacency, dist)
