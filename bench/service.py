@@ -1,11 +1,14 @@
 """End-to-end latency of POST /v1/predict against a real ``citf serve`` (uvicorn) process.
 
     .venv/bin/python bench/service.py [--model DIR] [--sessions 1 4 16] [--seconds 6]
+                                      [--parts 1 2]
 
 Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
 a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
 p50/p90/p99 of the client-side latency and of the server's feature and model times from
-the same requests (``timing`` of the response) as a markdown table.
+the same requests (``timing`` of the response) as a markdown table, once per
+``CITF_INFERENCE_PARTS`` value (a fresh server each; 1 = each batch in one piece is the
+reference). Responses are parsed with orjson, outside the timed span.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+import orjson
 from _server import serve  # bench/ is on sys.path when run as a script
 
 HZ, N_VEHICLES, WARMUP_S = 10.0, 30, 3.1
@@ -49,7 +53,7 @@ async def run_session(c: httpx.AsyncClient, sid: str, seconds: float, out: list)
         latency = time.perf_counter() - sent
         r.raise_for_status()
         if f >= n_warm:
-            timing = r.json()["timing"]
+            timing = orjson.loads(r.content)["timing"]
             out.append((1e3 * latency, timing["features_ms"], timing["inference_ms"]))
 
 
@@ -70,6 +74,7 @@ def main() -> None:
     p.add_argument("--model", type=Path, default=Path("models/citf-default"))
     p.add_argument("--sessions", type=int, nargs="+", default=[1, 4, 16])
     p.add_argument("--seconds", type=float, default=6.0)
+    p.add_argument("--parts", type=int, nargs="+", default=[1, 2], help="CITF_INFERENCE_PARTS")
     args = p.parse_args()
     model = args.model
     if not (model / "manifest.json").is_file():
@@ -79,18 +84,24 @@ def main() -> None:
             check=True,
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
+    print("| parts | sessions | requests | e2e p50 / p90 / p99 ms | features p50 / p99 ms "
+          "| model p50 / p99 ms |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
+    for parts in args.parts:
+        bench_server(model, parts, args.sessions, args.seconds)
+
+
+def bench_server(model: Path, parts: int, sessions: list[int], seconds: float) -> None:
+    """One fresh server with CITF_INFERENCE_PARTS=parts; one table row per session count."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = serve(model, port)
+    proc = serve(model, port, inference_parts=str(parts))
     try:
-        print("| sessions | requests | e2e p50 / p90 / p99 ms | features p50 / p99 ms "
-              "| model p50 / p99 ms |")  # fmt: skip
-        print("|---|---|---|---|---|")
-        for n in args.sessions:
-            r = asyncio.run(measure(f"http://127.0.0.1:{port}", n, args.seconds))
+        for n in sessions:
+            r = asyncio.run(measure(f"http://127.0.0.1:{port}", n, seconds))
             e2e, feat, inf = (np.percentile(r[:, i], [50, 90, 99]) for i in range(3))
-            row = f"| {n} | {len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} |"
+            row = f"| {parts} | {n} | {len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} |"
             print(
                 f"{row} {feat[0]:.1f} / {feat[2]:.1f} | {inf[0]:.1f} / {inf[2]:.1f} |", flush=True
             )
