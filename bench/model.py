@@ -1,7 +1,7 @@
 """Model benchmark: latency per batch for eager and TorchScript, FLOPs, achieved GFLOP/s.
 
     .venv/bin/python bench/model.py [--threads 2] [--agents 9] [--sizes 1 8 32 128]
-                                    [--kind citf] [--ablation F] [--repeats 30]
+                                    [--kind citf] [--ablation F] [--repeats 30] [--parts 2]
 
 Each batch is B targets with N agent slots (target + N-1 neighbours, all real) and 16
 history steps, as the service sends it. Latency is the median of ``--repeats`` timed
@@ -9,6 +9,9 @@ forwards after warm-up, under ``torch.no_grad()``. FLOPs come from
 :func:`citf_core.model.flops.forward_flops` (``torch.utils.flop_counter`` plus the
 analytic count of LSTM/GRU and attention, which it misses). The float32 matrix-product
 peak is measured in the same run, with the same thread count (best of 10 1024^3 products).
+"TS split" is the scripted model on ``--parts`` row chunks of the batch as parallel
+TorchScript fork tasks (``citf_core.model.parallel``, what the service runs by default);
+the inter-op pool has ``torch.get_num_interop_threads()`` threads.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import torch
 
 from citf_core.model import CITFConfig, build_model, count_parameters, script_model
 from citf_core.model.flops import forward_flops
+from citf_core.model.parallel import row_split
 
 Inputs = tuple[torch.Tensor, ...]
 
@@ -71,30 +75,38 @@ def main() -> None:
     parser.add_argument("--kind", default="citf", help="citf, lstm, cv or ca")
     parser.add_argument("--ablation", default="F", help="paper Model A..F (citf only)")
     parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--parts", type=int, default=2, help="row chunks for 'TS split'")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     config = CITFConfig.ablation(args.ablation).to_dict() if args.kind == "citf" else None
     model = build_model(args.kind, config).eval()
     scripted = script_model(model)
+    split = row_split(scripted, args.parts)
     peak = matmul_peak_gflops()
     print(
         f"{args.kind} (Model {args.ablation}), {count_parameters(model):,} parameters; "
         f"torch {torch.__version__}, torch.set_num_threads({args.threads}), "
-        f"{platform.processor() or platform.machine()}, N = {args.agents} agents, H = 16"
+        f"{platform.processor() or platform.machine()}, N = {args.agents} agents, H = 16, "
+        f"TS split = {args.parts} parts on {torch.get_num_interop_threads()} inter-op threads"
     )
     print(f"float32 1024^3 matmul peak: {peak:.0f} GFLOP/s\n")
-    print("| targets | eager ms | TS ms | TS ms/target | MFLOP/target | TS GFLOP/s | % of peak |")
-    print("|---:|---:|---:|---:|---:|---:|---:|")
+    print(
+        "| targets | eager ms | TS ms | TS split ms | TS ms/target | MFLOP/target "
+        "| TS GFLOP/s | % of peak |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     with torch.no_grad():
         for b in args.sizes:
             inputs = scene_inputs(b, args.agents)
             flops = forward_flops(model, inputs).total
             eager = median_ms(functools.partial(model, *inputs), args.repeats)
             ts = median_ms(functools.partial(scripted, *inputs), args.repeats)
+            ts_split = median_ms(functools.partial(split, *inputs), args.repeats)
             rate = flops / (ts * 1e-3) / 1e9
             print(
-                f"| {b} | {eager:.2f} | {ts:.2f} | {ts / b:.3f} | {flops / b / 1e6:.2f} "
+                f"| {b} | {eager:.2f} | {ts:.2f} | {ts_split:.2f} | {ts / b:.3f} "
+                f"| {flops / b / 1e6:.2f} "
                 f"| {rate:.1f} | {100 * rate / peak:.1f} |"
             )
 
