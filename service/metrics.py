@@ -36,6 +36,11 @@ class ServiceMetrics:
         )
         self.requests = Counter("citf_requests", "Requests", ["route"], registry=r)
         self.predictions = Counter("citf_predictions", "Targets predicted", registry=r)
+        self.reused = Counter(
+            "citf_reused_predictions",
+            "Targets answered from the session's last forward pass (no new grid tick)",
+            registry=r,
+        )
         self.errors = Counter("citf_errors", "Errors by kind", ["kind"], registry=r)
         self.active_sessions = Gauge("citf_active_sessions", "Live sessions", registry=r)
         self.tracked_vehicles = Gauge("citf_tracked_vehicles", "Vehicles tracked", registry=r)

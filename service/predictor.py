@@ -6,7 +6,7 @@ No web imports: the HTTP route and the WebSocket both call :meth:`Predictor.pred
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -68,7 +68,7 @@ class Predictor:
         inputs = target_inputs(session, snapshot, request.targets)
         features_s = time.perf_counter() - started
         self.metrics.feature_seconds.observe(features_s)
-        result = await self._infer(inputs)
+        result = await self._infer(inputs, session if session_id is not None else None)
         objects = build_objects(inputs, result, restarted, self.model.mode_names, self.config)
         self.metrics.predictions.inc(inputs.size)
         queue_s = result.queue_s if result else 0.0
@@ -116,10 +116,22 @@ class Predictor:
                 ) from exc
         return session
 
-    async def _infer(self, inputs: TargetInputs) -> InferenceResult | None:
+    async def _infer(self, inputs: TargetInputs, session: Session | None) -> InferenceResult | None:
+        """The model's rows for the targets; a session whose grid data did not change since
+        its last forward pass (a snapshot between two 5 Hz ticks) reuses that pass: the
+        inputs are the same, so are the outputs, and only their shift to the snapshot's
+        time (``offset_s``) differs, which happens after this."""
         if inputs.inputs is None:
             return None
+        key = None if session is None else (session.generation, inputs.tick, tuple(inputs.ids))
+        if session is not None and session.reusable is not None and session.reusable[0] == key:
+            reused = session.reusable[1]
+            assert isinstance(reused, InferenceResult)
+            self.metrics.reused.inc(inputs.size)
+            return replace(reused, queue_s=0.0, inference_s=0.0, batch_size=0)
         result = await self.worker.submit(inputs.inputs.to_batch())
         if not all(np.isfinite(a).all() for a in result.arrays.values()):
             raise InputError("vehicles", "these inputs are outside what the model can predict")
+        if session is not None:
+            session.reusable = (key, result)
         return result

@@ -1,0 +1,55 @@
+"""A snapshot between two grid ticks reuses the session's last forward pass, exactly."""
+
+from __future__ import annotations
+
+import numpy as np
+from prometheus_client.parser import text_string_to_metric_families
+
+from tests.service.conftest import make_client, stream_bodies
+from tests.service.test_sessions import paths
+
+
+def _reused(text: str) -> float:
+    for family in text_string_to_metric_families(text):
+        if family.name == "citf_reused_predictions":
+            return sum(s.value for s in family.samples if s.name.endswith("_total"))
+    raise AssertionError("no citf_reused_predictions metric")
+
+
+def test_between_ticks_answers_equal_a_fresh_forward(model_dir, model) -> None:
+    bodies = stream_bodies("a", seconds=3.6)  # 10 Hz: every other snapshot is between ticks
+    with make_client(model_dir, model) as c:
+        store = c.app.state.store  # type: ignore[attr-defined]
+        reused, fresh = [], []
+        for b in bodies:
+            r = c.post("/v1/predict", json=b)
+            assert r.status_code == 200
+            reused.append(r.json())
+            fresh_body = {**b, "session_id": "b"}
+            session_b = store.find("b")
+            if session_b is not None:
+                session_b.reusable = None  # force a new forward pass
+            fresh.append(c.post("/v1/predict", json=fresh_body).json())
+        text = c.get("/metrics").text
+    ready = [i for i, a in enumerate(reused) if a["objects"]]
+    assert len(ready) >= 6
+    skipped = [i for i in ready if reused[i]["timing"]["inference_ms"] == 0.0]
+    assert skipped, "no snapshot between ticks reused the forward pass"
+    assert len(skipped) < len(ready)  # ticks still run the model
+    for i in ready:
+        np.testing.assert_array_equal(paths(reused[i]), paths(fresh[i]))
+    assert _reused(text) == sum(len(reused[i]["objects"]) for i in skipped)
+
+
+def test_a_new_tick_or_other_targets_run_the_model(model_dir, model) -> None:
+    bodies = stream_bodies("s", seconds=3.4)
+    with make_client(model_dir, model) as c:
+        for b in bodies:
+            c.post("/v1/predict", json=b)
+        last = bodies[-1]
+        later = {**last, "timestamp": last["timestamp"] + 0.05}  # same tick: reused
+        assert c.post("/v1/predict", json=later).json()["timing"]["inference_ms"] == 0.0
+        fewer = {**later, "timestamp": later["timestamp"] + 0.01, "targets": [0, 1]}
+        answer = c.post("/v1/predict", json=fewer).json()
+        assert answer["timing"]["inference_ms"] > 0.0  # other targets: a new pass
+        assert [o["object_id"] for o in answer["objects"]] == [0, 1]
