@@ -77,7 +77,7 @@ train-default: setup
 			--out $(RUNS)/$$m-ft & \
 		$(BIN)/citf train $(TUNE_ARGS) --model $$m --out $(RUNS)/$$m-us101 & \
 	done; wait
-	$(BIN)/citf export $$($(BEST_OF) $(RUNS)/citf-ft $(RUNS)/citf-us101)/best.pt --out models/citf-default
+	$(BIN)/citf export $$($(BEST_OF) $(RUNS)/citf-ft $(RUNS)/citf-us101)/best.pt --out models/citf-default --force
 	cp $$($(BEST_OF) $(RUNS)/lstm-ft $(RUNS)/lstm-us101)/best.pt $(RUNS)/lstm-final.pt
 
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with

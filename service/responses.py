@@ -10,7 +10,6 @@ from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
 from service.inference import InferenceResult, world_paths
 from service.session import SessionConfig, TargetInputs
 
-_POINT_KEYS = ("t", "x", "y", "sigma_x", "sigma_y", "rho")
 # Path numbers to 1e-6 (m, s, or unitless rho): far below any prediction's sigma, and the
 # shortest repr of a rounded float is ~10 digits instead of 17, so a 30-vehicle response
 # shrinks from ~1 MB to ~0.6 MB (and t reads 0.6, not 0.6000000000000001).
@@ -63,7 +62,7 @@ def build_objects(
                         "longitudinal": labels[m][1]
                         or _argmax(a["longitudinal_prob"][i], LONGITUDINAL_MANEUVERS),
                         "time_step": dt,
-                        "path": [dict(zip(_POINT_KEYS, p, strict=True)) for p in table[i][m]],
+                        "path": _points(table[i][m]),
                     }
                     for m in range(len(mode_names))
                 ],
@@ -74,6 +73,15 @@ def build_objects(
             }
         )
     return objects
+
+
+def _points(rows: list[list[float]]) -> list[dict[str, float]]:
+    """[t, x, y, sigma_x, sigma_y, rho] rows -> path point dicts (a dict display is ~2x
+    faster than dict(zip(...)), and a response holds 30 x 9 x 25 of them)."""
+    return [
+        {"t": t, "x": x, "y": y, "sigma_x": sx, "sigma_y": sy, "rho": rho}
+        for t, x, y, sx, sy, rho in rows
+    ]
 
 
 def _mode_labels(name: str) -> tuple[str | None, str | None]:
