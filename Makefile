@@ -35,11 +35,12 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model, end to end (about 50 min on the 2-core CPU machine: 3 min of
+# The shipped default model, end to end (about 55 min on the 2-core CPU machine: 3 min of
 # SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread each, in
 # two recipes: "mixed" = 3 epochs on SUMO + US-101 (~15 min) then 8 min of fine-tuning on
-# US-101; "real" = 8 min on US-101 alone. Each model ships the recipe with the better
-# validation ADE (US-101 scenes $(VAL_GROUPS)). docs/results.md describes what came out.
+# US-101; "real" = 8 min on US-101 alone, seeds 0, 1, 2 (seed 0 beside the fine-tuning,
+# 4 runs on 2 cores; seeds 1, 2 two at a time). Each model ships the candidate with the
+# best validation ADE (US-101 scenes $(VAL_GROUPS)). docs/results.md describes what came out.
 # The validation scenes are the ones `citf data val-groups` picks by maneuver mix (labels
 # only; docs/data.md): a split by scene number alone (13, 14) held 27 speed changes in
 # 4,118 windows, so it selected checkpoints for steady traffic.
@@ -51,6 +52,7 @@ TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
 TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0
 TUNE_ARGS := --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
 	--config configs/finetune-us101.json --time-budget-min 8 --threads 1 --seed 0
+CANDIDATES := ft us101 us101-s1 us101-s2
 BEST_OF = $(BIN)/python -c "import json,sys; r=sys.argv[1:]; \
 	print(min(r, key=lambda d: json.load(open(d + '/summary.json'))['best_val']['ade_m']))"
 
@@ -77,8 +79,14 @@ train-default: setup
 			--out $(RUNS)/$$m-ft & \
 		$(BIN)/citf train $(TUNE_ARGS) --model $$m --out $(RUNS)/$$m-us101 & \
 	done; wait
-	$(BIN)/citf export $$($(BEST_OF) $(RUNS)/citf-ft $(RUNS)/citf-us101)/best.pt --out models/citf-default --force
-	cp $$($(BEST_OF) $(RUNS)/lstm-ft $(RUNS)/lstm-us101)/best.pt $(RUNS)/lstm-final.pt
+	for s in 1 2; do \
+		for m in citf lstm; do \
+			$(BIN)/citf train $(TUNE_ARGS) --model $$m --seed $$s --out $(RUNS)/$$m-us101-s$$s & \
+		done; wait; \
+	done
+	$(BIN)/citf export $$($(BEST_OF) $(addprefix $(RUNS)/citf-,$(CANDIDATES)))/best.pt \
+		--out models/citf-default --force
+	cp $$($(BEST_OF) $(addprefix $(RUNS)/lstm-,$(CANDIDATES)))/best.pt $(RUNS)/lstm-final.pt
 
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
 # one small budget for every run (4 min, one thread, US-101 training scenes only).
