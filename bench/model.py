@@ -48,7 +48,7 @@ def scene_inputs(batch: int, agents: int, seed: int = 0) -> Inputs:
     return kin, safety, behaviour, *masks
 
 
-def median_ms(fn: Callable[[], object], repeats: int, warmup: int = 5) -> float:
+def median_ms(fn: Callable[[], object], repeats: int, warmup: int = 10) -> float:
     """Median wall time of ``fn()`` in milliseconds."""
     for _ in range(warmup):
         fn()
