@@ -118,22 +118,24 @@ def model_identity(path: Path) -> ModelIdentity:
     return ModelIdentity(path.resolve().name, digest)
 
 
-async def warm_up(predictor: Predictor) -> None:
-    """One forward pass of a batch of the served shape (first calls compile and allocate)."""
+async def warm_up(predictor: Predictor, passes: int = 4) -> None:
+    """A few forward passes of batches of the served shape, split and unsplit (the first
+    calls compile, allocate, and let TorchScript's profiling executor specialise)."""
     sampler = predictor.config.sampler
     h, n = sampler.history_steps, sampler.max_neighbors + 1
     from citf_core.batch import Batch
 
-    batch = Batch(
-        kinematics=torch.zeros(4, n, h, 6),
-        safety=torch.zeros(4, n, h, 5),
-        behaviour=torch.zeros(4, n, h, 18),
-        agent_mask=torch.from_numpy(np.eye(1, n, dtype=bool).repeat(4, 0)),
-        history_mask=torch.ones(4, n, h, dtype=torch.bool),
-        origin_xy_m=torch.zeros(4, 2),
-        heading_rad=torch.zeros(4),
-    )
-    await predictor.worker.submit(batch)
+    for b in (1, 16) * passes:
+        batch = Batch(
+            kinematics=torch.zeros(b, n, h, 6),
+            safety=torch.zeros(b, n, h, 5),
+            behaviour=torch.zeros(b, n, h, 18),
+            agent_mask=torch.from_numpy(np.eye(1, n, dtype=bool).repeat(b, 0)),
+            history_mask=torch.ones(b, n, h, dtype=torch.bool),
+            origin_xy_m=torch.zeros(b, 2),
+            heading_rad=torch.zeros(b),
+        )
+        await predictor.worker.submit(batch)
 
 
 async def _on_queue_full(request: Request, exc: Exception) -> JSONResponse:
