@@ -104,10 +104,11 @@ def _masked_stats(values: Tensor, valid: Tensor) -> tuple[tuple[float, ...], tup
 
 
 def _masked_rms(values: Tensor, valid: Tensor) -> tuple[float, ...]:
-    """values (..., C), valid (...) bool -> per-channel root mean square (floored)."""
+    """values (..., C), valid (...) bool -> per-channel root mean square (floored); 1.0
+    where nothing is observed (e.g. no sample has a neighbour: those inputs stay 0)."""
     flat = values.reshape(-1, values.shape[-1])[valid.reshape(-1)].double()
     if flat.shape[0] < 1:
-        raise ValueError("need observed steps of at least two agents to fit priority scales")
+        return (1.0,) * values.shape[-1]
     return tuple(flat.pow(2).mean(dim=0).sqrt().clamp(min=_STD_FLOOR).tolist())
 
 

@@ -99,3 +99,11 @@ def test_statistics_without_priority_scale_run_the_legacy_reading() -> None:
         Normalization(priority_scale=(1.0,) * 12)
     with pytest.raises(ValueError, match="positive"):
         Normalization(priority_scale=(0.0,) * 18)
+
+
+def test_priority_scales_without_any_neighbour_are_one() -> None:
+    from citf_core.model.normalization import priority_scales
+
+    kin = torch.randn(3, 1, 16, 6)  # target only
+    scales = priority_scales(kin, torch.ones(3, 1, 16, dtype=torch.bool))
+    assert scales[6:12] == (1.0,) * 6 and all(v > 0 for v in scales)
