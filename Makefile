@@ -112,6 +112,10 @@ results: setup
 	$(BIN)/citf evaluate --model $(RUNS)/lstm-final.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
 	$(BIN)/citf evaluate --model cv $(TEST_DATA) --json $(RUNS)/eval/cv.json
 	$(BIN)/citf evaluate --model ca $(TEST_DATA) --json $(RUNS)/eval/ca.json
+	for m in citf lstm; do for c in $(CANDIDATES); do \
+		$(BIN)/citf evaluate --model $(RUNS)/$$m-$$c/best.pt $(TEST_DATA) \
+			--json $(RUNS)/eval/$$m-$$c.json; \
+	done; done
 	for k in 3 5 8; do \
 		$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --drop-frames $$k \
 			--json $(RUNS)/eval/citf-drop$$k.json; \
