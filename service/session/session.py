@@ -52,8 +52,8 @@ class Session:
         self.last_t_s: float | None = None
         self.tick: int | None = None  # latest grid index at or before last_t_s
         self.snapshots = 0
-        # Bumped whenever grid data changes (a tick written, a track dropped): equal
-        # generations at one tick mean equal model inputs, so a prediction can be reused.
+        # Bumped whenever grid data may change (a tick written, a track dropped or restarted):
+        # equal generations at one tick mean equal model inputs, so a prediction can be reused.
         self.generation = 0
         self.reusable: tuple[object, object] | None = None  # (key, result): see Predictor
 
@@ -137,8 +137,8 @@ class Session:
         for vid in stale:
             del self.tracks[vid]
         self.features.forget(stale)
-        if stale or any(len(p.ticks) for p in plans):
-            self.generation += 1
+        if stale or any(len(p.ticks) or p.restart for p in plans):
+            self.generation += 1  # conservative: a restart or a new vehicle counts too
 
 
 def _write_track(

@@ -53,3 +53,17 @@ def test_a_new_tick_or_other_targets_run_the_model(model_dir, model) -> None:
         answer = c.post("/v1/predict", json=fewer).json()
         assert answer["timing"]["inference_ms"] > 0.0  # other targets: a new pass
         assert [o["object_id"] for o in answer["objects"]] == [0, 1]
+
+
+def test_a_vehicle_appearing_between_ticks_runs_the_model(model_dir, model) -> None:
+    bodies = stream_bodies("n", seconds=3.4)
+    with make_client(model_dir, model) as c:
+        for b in bodies:
+            c.post("/v1/predict", json=b)
+        last = bodies[-1]
+        newcomer = {"id": 99, "x": 500.0, "y": 0.0, "vx": 20.0, "vy": 0.0}
+        later = {**last, "timestamp": last["timestamp"] + 0.05,
+                 "vehicles": [*last["vehicles"], newcomer]}  # fmt: skip
+        answer = c.post("/v1/predict", json=later).json()
+        assert answer["pending"] == [99]
+        assert answer["timing"]["inference_ms"] > 0.0  # conservative: a new track, a new pass
