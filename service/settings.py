@@ -28,7 +28,8 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(2_000_000, ge=1024)
     max_gap_s: float = Field(1.0, gt=0, le=10.0)
     max_batch: int = Field(64, ge=1)
-    max_wait_ms: float = Field(2.0, ge=0, le=1000)
+    # 0: no added wait; jobs that queue while a forward runs still share the next batch
+    max_wait_ms: float = Field(0.0, ge=0, le=1000)
     queue_size: int = Field(64, ge=1)
     retry_after_s: int = Field(1, ge=1)
     torch_threads: int = Field(1, ge=1, le=256)
