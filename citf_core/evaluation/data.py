@@ -10,8 +10,6 @@ from citf_core.sampling import SamplerConfig, make_samples
 from citf_core.sampling.recording import grid_recording_of_table
 from citf_core.sampling.shards import SampleTensors, load_split, sample_arrays, tensors_from_arrays
 
-TABLE_FORMATS = ("samples", "table")
-
 
 def guess_format(path: Path) -> str:
     """'samples' for a folder with manifest.json, 'table' for .parquet/.csv, else an error."""

@@ -19,7 +19,13 @@ import torch
 from torch import nn
 
 from citf_core.model.normalization import Normalization
-from citf_core.model.registry import build_model, model_config, model_kind, model_normalization
+from citf_core.model.registry import (
+    TRAINABLE_KINDS,
+    build_model,
+    model_config,
+    model_kind,
+    model_normalization,
+)
 
 CHECKPOINT_FORMAT_VERSION = 1
 # Config fields added after checkpoints were first written, with the value that reproduces
@@ -81,7 +87,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     payload = _read(p)
     stats = payload.get("normalization")
     config = dict(payload["model_config"])
-    if payload["model_kind"] in ("citf", "lstm"):
+    if payload["model_kind"] in TRAINABLE_KINDS:
         config = {**LEGACY_CONFIG_VALUES, **config}
     try:
         model = build_model(

@@ -71,11 +71,6 @@ class CITF(nn.Module):
         streams.append(self.embed_priority(self.priority(zero_invalid(pooled, valid), valid)))
         return streams
 
-    @staticmethod
-    def _per_agent(x: Tensor) -> Tensor:
-        """(B, N, H, C) -> (B * N, H, C) for the GRUs of eq. 34."""
-        return x.reshape(x.shape[0] * x.shape[1], x.shape[2], x.shape[3])
-
     def _extra_tokens(self, streams: list[Tensor]) -> tuple[Tensor | None, Tensor | None]:
         """L_q = GRU(safety ‖ behaviour), L_k = GRU(safety ‖ priority) of the target (eq. 34),
         each (B, H, d_z) or None when its streams are ablated.

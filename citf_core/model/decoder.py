@@ -45,7 +45,6 @@ class MultimodalDecoder(nn.Module):
         d = config.decoder_dim
         self.future_steps = config.future_steps
         self.n_modes = config.n_modes
-        self.multimodal = config.multimodal
         self.mu_scale_m = float(config.mu_scale_m)
         self.first = FTheta(config.lean_dim, d, config.decoder_groups)
         self.second = FTheta(d, d, config.decoder_groups)

@@ -66,7 +66,8 @@ class Leanformer(nn.Module):
         step = valid[..., None].to(tokens.dtype)  # unobserved steps must not enter U_i, F_i
         q = self.w_q(self.pre_q(q_in))  # (B, H, d)
         keys = self._compress(self.w_k(self.pre_k(k_in)) * step, self.u)
-        values = self._compress(self.w_v(self.pre_v(tokens)) * step, self.f)
+        v_all = self.w_v(self.pre_v(tokens))  # (B, N, H, d); the target's row is reused below
+        values = self._compress(v_all * step, self.f)
         q_heads = q.reshape(b, h, self.heads, self.head_dim).transpose(1, 2)
         k_len = self.u.shape[1]
         key_ok = agent_valid[:, :, None].expand(-1, -1, k_len).reshape(b, 1, 1, -1)
@@ -75,8 +76,7 @@ class Leanformer(nn.Module):
             q_heads, keys, values, attn_mask=key_bias(key_ok, q)
         )
         heads_sum = self.out(mixed.transpose(1, 2).reshape(b, h, d))  # = sum_i head_i W_i^O
-        v_target = self.w_v(self.pre_v(tokens[:, 0]))
-        return heads_sum + torch.cat([self.skip_q(q), self.skip_v(v_target)], dim=-1)
+        return heads_sum + torch.cat([self.skip_q(q), self.skip_v(v_all[:, 0])], dim=-1)
 
 
 class MeanPoolInteraction(nn.Module):

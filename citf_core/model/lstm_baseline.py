@@ -73,6 +73,6 @@ class LSTMBaseline(nn.Module):
         hidden, _ = self.decoder(steps)  # (B * M, F, decoder_dim)
         mu, sigma, rho = gaussian_params(self.head(hidden).reshape(b, m, f, 5), self.mu_scale_m)
         if self.prior is not None:
-            mu = mu + self.prior(zero_invalid(kinematics, step_validity(agent_mask, history_mask)))
+            mu = mu + self.prior(zero_invalid(kinematics[:, :1], valid))  # reads the target only
         modes = (lat[:, :, None] * lon[:, None, :]).reshape(b, m)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)

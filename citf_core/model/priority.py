@@ -14,7 +14,9 @@ from citf_core.model.layers import GatedNorm, MultiHeadAttention
 
 
 def priority_inputs(kinematics: Tensor, valid: Tensor, relative: bool) -> Tensor:
-    """S_i (eq. 28) ‖ P_i0 (eq. 29): (B, N, H, 6) standardised kinematics -> (B, N, H, 12).
+    """S_i (eq. 28) ‖ P_i0 (eq. 29): (B, N, H, 6) kinematics -> (B, N, H, 12), in the units
+    of the input (CITF passes raw target-frame kinematics and scales the result by
+    ``InputNormalizer.priority``; statistics from before that pass standardised ones).
 
     S_i: first differences of (p, v, a) per agent; zero at the first step and wherever the
     previous step is unobserved. P_i0: agent minus target (slot 0) at the same step, zero
