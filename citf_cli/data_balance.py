@@ -32,16 +32,10 @@ def add_val_groups(sub: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import re
-
     from citf_core.sampling.balance import balanced_groups, label_counts
 
     if not (args.samples / "manifest.json").is_file():
         raise CliError(f"not a sample folder (no manifest.json): {args.samples}")
-    try:
-        re.compile(args.group_regex)
-    except re.error as exc:
-        raise CliError(f"--group-regex is not a regular expression: {exc}") from None
     if args.max_groups < 1:
         raise CliError(f"--max-groups must be at least 1, got {args.max_groups}")
     exclude = [g for g in args.exclude.split(",") if g]

@@ -12,12 +12,13 @@ is closest, in total variation, to that of the remaining (training) groups.
 from __future__ import annotations
 
 import itertools
-import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from citf_core.sampling.pipeline import SplitRule
 
 N_CLASSES = 9  # mode m = 3 * lateral + longitudinal
 
@@ -35,7 +36,7 @@ def label_counts(
     samples_dir: Path, group_regex: str, splits: Iterable[str] = ("train", "val", "test")
 ) -> dict[str, np.ndarray]:
     """Per recording group, the (9,) count of maneuver classes over the shards of splits."""
-    pattern = re.compile(group_regex)
+    rule = SplitRule(by="recording", group_regex=group_regex)  # the sample maker's grouping
     counts: dict[str, np.ndarray] = {}
     for split in splits:
         for shard in sorted((samples_dir / split).glob("shard-*.npz")):
@@ -43,10 +44,13 @@ def label_counts(
                 classes = 3 * z["lateral"].astype(np.int64) + z["longitudinal"].astype(np.int64)
                 recordings = z["recording"]
             for recording in np.unique(recordings):
-                match = pattern.search(str(recording))
-                if match is None or not match.groups():
-                    raise ValueError(f"group regex {group_regex!r} finds no group in {recording}")
-                row = counts.setdefault(match.group(1), np.zeros(N_CLASSES, np.int64))
+                try:
+                    group = rule.group(str(recording))
+                except ValueError:
+                    raise ValueError(
+                        f"group regex {group_regex!r} finds no group in {recording}"
+                    ) from None
+                row = counts.setdefault(group, np.zeros(N_CLASSES, np.int64))
                 row += np.bincount(classes[recordings == recording], minlength=N_CLASSES)
     return counts
 

@@ -49,7 +49,10 @@ class SplitRule:
         if not 0 < self.fraction <= 1:
             raise ValueError(f"fraction must be in (0, 1], got {self.fraction}")
         if self.group_regex is not None:
-            re.compile(self.group_regex)
+            try:
+                re.compile(self.group_regex)
+            except re.error as exc:
+                raise ValueError(f"--group-regex is not a regular expression: {exc}") from None
 
     def group(self, recording: str) -> str:
         if self.group_regex is None:

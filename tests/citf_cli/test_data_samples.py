@@ -50,6 +50,7 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--split-by", "scene"], "split must be 'track' or 'recording'"),
         (["--stride", "0"], "--stride must be at least 1"),
         (["--fraction", "1.5"], "fraction must be in"),
+        (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
     ],
 )
 def test_bad_options_are_one_line_errors(
