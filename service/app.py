@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 import hashlib
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -50,10 +49,6 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
         predictor.worker.start()
         if settings.warmup:
             await warm_up(predictor)
-        # Everything loaded so far (torch, the model, FastAPI) lives as long as the process:
-        # freezing it keeps the full (gen 2) collections that ~40k response objects per
-        # request trigger from walking it, which showed as p99 latency spikes.
-        gc.freeze()
         try:
             yield
         finally:

@@ -13,7 +13,7 @@ import numpy as np
 
 from citf_core.model import ExportedModel
 from service.api.schemas import PredictRequest
-from service.inference import InferenceResult, InferenceWorker
+from service.inference import InferenceResult, InferenceWorker, QueueFullError
 from service.metrics import ServiceMetrics
 from service.responses import build_objects
 from service.session import (
@@ -64,6 +64,8 @@ class Predictor:
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
         if request.targets is not None:
             validate_targets(request.targets, snapshot)  # before anything is mutated
+        if self.worker.full:  # refuse before the session advances, so a retry can succeed
+            raise QueueFullError("inference queue is full")
         session, restarted = self._advance(request, snapshot, session_id)
         inputs = target_inputs(session, snapshot, request.targets)
         features_s = time.perf_counter() - started

@@ -7,6 +7,7 @@ missing, corrupt or mismatched model, or an invalid setting, is a one-line error
 from __future__ import annotations
 
 import argparse
+import gc
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CliError(f"cannot serve model {settings.model_path}: {exc}") from exc
     app = create_app(settings, model)
+    # Everything loaded so far (torch, the model, FastAPI) lives as long as the process:
+    # freezing it keeps the full (gen 2) collections that ~40k response objects per request
+    # trigger from walking it. Here, not in create_app: it is a process-wide act.
+    gc.freeze()
     uvicorn.run(
         app,
         host=settings.host,

@@ -76,6 +76,11 @@ class InferenceWorker:
         return self._queue.qsize()
 
     @property
+    def full(self) -> bool:
+        """The queue holds ``queue_size`` jobs: a submit now would be refused."""
+        return self._queue.full()
+
+    @property
     def alive(self) -> bool:
         return self._thread.is_alive()
 

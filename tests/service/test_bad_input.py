@@ -148,3 +148,24 @@ class _Blocking:
     def predict(self, batch):
         self.gate.wait(5)
         return self.model.predict(batch)
+
+
+def test_full_queue_leaves_the_session_where_it_was(model_dir, model) -> None:
+    import queue
+
+    with make_client(model_dir, model) as client:
+        for b in stream_bodies("q", seconds=3.2):
+            assert client.post("/v1/predict", json=b).status_code == 200
+        before = client.get("/v1/sessions/q").json()
+        worker = client.app.state.predictor.worker  # type: ignore[attr-defined]
+        jammed: queue.Queue = queue.Queue(maxsize=1)
+        jammed.put(None)
+        worker._queue, kept = jammed, worker._queue
+        try:
+            late = {**body(session_id="q", timestamp=3.3), "vehicles": vehicles(3.3)}
+            r = client.post("/v1/predict", json=late)
+            assert r.status_code == 503 and r.headers["retry-after"] == "1"
+            assert client.get("/v1/sessions/q").json() == before  # not advanced
+        finally:
+            worker._queue = kept
+        assert client.post("/v1/predict", json=late).status_code == 200  # the retry works
