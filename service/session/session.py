@@ -90,14 +90,20 @@ class Session:
     def _step_features(
         self, plans: list[TrackPlan]
     ) -> tuple[IncrementalFeatures, dict[tuple[VehicleId, int], np.ndarray]]:
-        """Step a copy of the feature state over the new ticks; (copy, (id, k) -> (23,))."""
-        features = copy.deepcopy(self.features)
-        features.forget([p.vehicle_id for p in plans if p.restart])
+        """Step a copy of the feature state over the new ticks; (copy, (id, k) -> (23,)).
+
+        A snapshot that steps no tick and restarts no track (between two ticks) changes
+        nothing: the state itself is returned, uncopied."""
         by_tick: dict[int, list[tuple[VehicleId, np.ndarray]]] = {}
         for p in plans:
             for k, values in zip(p.ticks.tolist(), p.values, strict=True):
                 if self.tick is None or k > self.tick:
                     by_tick.setdefault(k, []).append((p.vehicle_id, values))
+        restarted = [p.vehicle_id for p in plans if p.restart]
+        if not by_tick and not restarted:
+            return self.features, {}
+        features = copy.deepcopy(self.features)
+        features.forget(restarted)
         rows: dict[tuple[VehicleId, int], np.ndarray] = {}
         for k in sorted(by_tick):
             members = sorted(by_tick[k], key=lambda m: id_order_key(m[0]))
