@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -60,7 +60,7 @@ def _recordings(paths: list[Path], segment_m: float | None) -> Iterator[tuple[st
                 else:
                     yield name, part
         except (ValueError, OSError) as exc:
-            raise CliError(f"{path}: {' '.join(str(exc).split())}") from exc
+            raise CliError(f"{path}: {one_line(exc)}") from exc
         if empty:
             raise CliError(f"{path}: the table has no rows")
 
@@ -111,7 +111,7 @@ def run_samples(args: argparse.Namespace) -> int:
                 progress=bar.update,
             )
     except ValueError as exc:
-        raise CliError(" ".join(str(exc).split())) from exc
+        raise CliError(one_line(exc)) from exc
     finally:
         if not (partial / "manifest.json").exists():
             shutil.rmtree(partial, ignore_errors=True)

@@ -14,7 +14,7 @@ from typing import Any
 
 from citf_cli.data_balance import add_val_groups
 from citf_cli.data_samples import add_samples
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 FORMATS = ("ngsim", "highd", "commonroad", "sumo")
 TABLE_SUFFIXES = (".parquet", ".csv")
@@ -131,7 +131,7 @@ def _user_errors(make: Callable[[], Any]) -> Any:
     try:
         return make()
     except (ValueError, OSError) as exc:
-        raise CliError(_one_line(exc)) from exc
+        raise CliError(one_line(exc)) from exc
 
 
 def _write_atomically(out: Path, write: Callable[[Any], None]) -> None:
@@ -144,15 +144,10 @@ def _write_atomically(out: Path, write: Callable[[Any], None]) -> None:
             try:
                 write(writer)
             except (ValueError, OSError, KeyError) as exc:
-                raise CliError(_one_line(exc)) from exc
+                raise CliError(one_line(exc)) from exc
         partial.replace(out)
     finally:
         partial.unlink(missing_ok=True)
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return text or type(exc).__name__
 
 
 SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 FORMATS = ("samples", "table", "ngsim", "highd", "commonroad", "sumo")
 
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         )
         result = evaluate_model(model, samples, args.drop_frames)
     except (ValueError, OSError, KeyError) as exc:
-        raise CliError(" ".join(str(exc).split())) from exc
+        raise CliError(one_line(exc)) from exc
     result = {"model": model.name, "data": {**described, "drop_frames": args.drop_frames}, **result}
     write_json(result, args.json)
     print(markdown_table(result))

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 
 def register(sub: Any) -> None:
@@ -35,6 +35,6 @@ def run(args: argparse.Namespace) -> int:
     try:
         out = build_report(args.spec, args.out, args.figures)
     except (ValueError, KeyError) as exc:
-        raise CliError(" ".join(str(exc).split())) from exc
+        raise CliError(one_line(exc)) from exc
     print(f"wrote {out}")
     return 0

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 
 def register(sub: Any) -> None:
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
             args.init,
         )  # fmt: skip
     except (ValueError, TypeError) as exc:
-        raise CliError(" ".join(str(exc).split())) from exc
+        raise CliError(one_line(exc)) from exc
     best = summary.get("best_val", {})
     print(
         f"trained {summary['epochs']} epochs, {summary['steps']} steps in {summary['train_s']} s; "
