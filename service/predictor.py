@@ -125,12 +125,11 @@ class Predictor:
         time (``offset_s``) differs, which happens after this."""
         if inputs.inputs is None:
             return None
-        key = None if session is None else (session.generation, inputs.tick, tuple(inputs.ids))
-        if session is not None and session.reusable is not None and session.reusable[0] == key:
-            reused = session.reusable[1]
-            assert isinstance(reused, InferenceResult)
-            self.metrics.reused.inc(inputs.size)
-            return replace(reused, queue_s=0.0, inference_s=0.0, batch_size=0)
+        if session is not None:
+            key = (session.generation, inputs.tick, tuple(inputs.ids))
+            if session.reusable is not None and session.reusable[0] == key:
+                self.metrics.reused.inc(inputs.size)
+                return replace(session.reusable[1], queue_s=0.0, inference_s=0.0, batch_size=0)
         result = await self.worker.submit(inputs.inputs.to_batch())
         if not all(np.isfinite(a).all() for a in result.arrays.values()):
             raise InputError("vehicles", "these inputs are outside what the model can predict")

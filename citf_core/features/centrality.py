@@ -6,7 +6,7 @@ loops of :mod:`citf_core.features.kernels`; eigenvector, subgraph and Katz centr
 one LAPACK eigendecomposition. Only non-isolated vehicles enter (isolated vehicles have
 known values: closeness 0, eigenvector 0, betweenness 0, power 1, katz 1).
 
-Two shortest paths tie when their lengths agree within ``TIE_RTOL`` (relative, far below
+Two shortest paths tie when their lengths agree within ``kernels.TIE_RTOL`` (relative, far below
 any physical difference); NetworkX compares float sums exactly, which splits exactly
 collinear vehicles (common in simulated lanes) or not depending on rounding. A tolerance
 makes the result stable.
@@ -19,9 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from citf_core.features.kernels import TIE_RTOL, graph_kernel
-
-__all__ = ["TIE_RTOL", "Centralities", "scene_centralities"]
+from citf_core.features.kernels import graph_kernel
 
 
 @dataclass(frozen=True)

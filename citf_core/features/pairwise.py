@@ -14,8 +14,6 @@ import numpy as np
 from citf_core.features.config import FeatureConfig
 from citf_core.features.kernels import pairwise_kernel
 
-FloatArray = np.ndarray
-
 
 @dataclass(frozen=True)
 class PairwiseSafety:
@@ -28,17 +26,17 @@ class PairwiseSafety:
     distance_m: (N, N) float, d_ij.
     """
 
-    ttc_s: FloatArray
-    srp: FloatArray
-    drv: FloatArray
+    ttc_s: np.ndarray
+    srp: np.ndarray
+    drv: np.ndarray
     adjacency: np.ndarray
-    distance_m: FloatArray
+    distance_m: np.ndarray
 
 
 def pairwise_safety(
-    pos_m: FloatArray,
-    vel_mps: FloatArray,
-    acc_mps2: FloatArray,
+    pos_m: np.ndarray,
+    vel_mps: np.ndarray,
+    acc_mps2: np.ndarray,
     config: FeatureConfig,
     ids: Sequence[object] | np.ndarray,
     frame: int,

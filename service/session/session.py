@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,12 @@ from service.session.observation import Observation, Snapshot, VehicleId, id_ord
 from service.session.plan import TrackPlan, plan_observation
 from service.session.track import VehicleTrack
 from service.session.validate import validate_snapshot
+
+if TYPE_CHECKING:
+    from service.inference import InferenceResult
+
+# (generation, tick, target ids) of a forward pass whose outputs a session may reuse
+ReuseKey = tuple[int, int | None, tuple[VehicleId, ...]]
 
 
 @dataclass(frozen=True)
@@ -55,7 +62,7 @@ class Session:
         # Bumped whenever grid data may change (a tick written, a track dropped or restarted):
         # equal generations at one tick mean equal model inputs, so a prediction can be reused.
         self.generation = 0
-        self.reusable: tuple[object, object] | None = None  # (key, result): see Predictor
+        self.reusable: tuple[ReuseKey, InferenceResult] | None = None  # see Predictor._infer
 
     def apply(self, snapshot: Snapshot) -> list[VehicleId]:
         """Advance the session to the snapshot; returns the ids whose track restarted.
