@@ -85,7 +85,7 @@ def main() -> None:
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
     print("| parts | sessions | requests | e2e p50 / p90 / p99 ms | features p50 / p99 ms "
-          "| model p50 / p99 ms |")  # fmt: skip
+          "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
     print("|---|---|---|---|---|---|")
     for parts in args.parts:
         bench_server(model, parts, args.sessions, args.seconds)
@@ -100,7 +100,9 @@ def bench_server(model: Path, parts: int, sessions: list[int], seconds: float) -
     try:
         for n in sessions:
             r = asyncio.run(measure(f"http://127.0.0.1:{port}", n, seconds))
-            e2e, feat, inf = (np.percentile(r[:, i], [50, 90, 99]) for i in range(3))
+            e2e, feat = (np.percentile(r[:, i], [50, 90, 99]) for i in range(2))
+            ran = r[r[:, 2] > 0, 2]  # the requests that ran the model (not reused between ticks)
+            inf = np.percentile(ran, [50, 90, 99]) if len(ran) else np.zeros(3)
             row = f"| {parts} | {n} | {len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} |"
             print(
                 f"{row} {feat[0]:.1f} / {feat[2]:.1f} | {inf[0]:.1f} / {inf[2]:.1f} |", flush=True
