@@ -5,7 +5,7 @@
 Scenes are highway-like: N vehicles on 5 lanes (3.7 m) at a density of one vehicle per
 ~25 m of lane, moving at 20-30 m/s with noise, 5 Hz. The NetworkX reference builds the
 graph of each frame and calls the NetworkX functions of FEATURES.md; its safety indices
-use the same numpy pairwise code as ours, so the comparison is of the graph part, which
+use the same pairwise kernel as ours, so the comparison is of the graph part, which
 dominates. All three run in the same process, one after the other, with BLAS limited to
 one thread (see citf_core/runtime.py).
 """
