@@ -18,14 +18,13 @@ from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
 from citf_core.runtime import limit_blas_threads
-from citf_core.sampling import SamplerConfig
 from service.api import routes, stream
 from service.api.errors import error_body, on_input_error, on_validation_error
 from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
 from service.inference import InferenceWorker, QueueFullError
 from service.metrics import ServiceMetrics
 from service.predictor import ModelIdentity, Predictor
-from service.session import InputError, Session, SessionConfig
+from service.session import InputError, SessionConfig
 from service.session.store import SessionStore
 from service.settings import ServiceSettings
 
@@ -78,16 +77,10 @@ def build_predictor(
 ) -> Predictor:
     """Sessions, store and worker configured from the settings and the model's manifest."""
     m = model.manifest
-    if m.get("sampler_config"):
-        sampler = SamplerConfig(**m["sampler_config"])  # the model's own training windows
-    else:
-        sampler = SamplerConfig(
-            dt_s=float(m["dt_s"]), history_steps=int(m["history_steps"]),
-            future_steps=int(m["future_steps"]),
-        )  # fmt: skip
-    config = SessionConfig(sampler, FeatureConfig(), settings.max_gap_s, settings.max_vehicles)
+    config = SessionConfig(  # the model's own training windows
+        model.sampler, FeatureConfig(), settings.max_gap_s, settings.max_vehicles
+    )
     store = SessionStore(
-        lambda: Session(config),
         settings.max_sessions,
         settings.session_ttl_s,
         settings.session_evict_idle_s,

@@ -55,10 +55,8 @@ def load_any_model(spec: str) -> LoadedModel:
     path = Path(spec)
     if path.is_dir():
         exported = load_exported(path)
-        sampler, feats = _configs(exported.manifest.get("training_summary"))
-        if exported.manifest.get("sampler_config"):
-            sampler = SamplerConfig(**exported.manifest["sampler_config"])
-        return LoadedModel(exported.module, path.name, sampler, feats)
+        _, feats = _configs(exported.manifest.get("training_summary"))
+        return LoadedModel(exported.module, path.name, exported.sampler, feats)
     ckpt = load_checkpoint(path)
     sampler, feats = _configs(ckpt.training_summary)
     return LoadedModel(ckpt.model, f"{path.parent.name}/{path.name}", sampler, feats)

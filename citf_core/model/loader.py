@@ -11,7 +11,7 @@ import json
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -25,6 +25,9 @@ from citf_core.model.export import (
 )
 from citf_core.model.inputs import predict
 from citf_core.model.prediction import Prediction
+
+if TYPE_CHECKING:
+    from citf_core.sampling.config import SamplerConfig
 
 _REQUIRED = (
     "format_version",
@@ -51,6 +54,22 @@ class ExportedModel:
     def history_steps(self) -> int:
         """H the model expects."""
         return int(self.manifest["history_steps"])
+
+    @property
+    def sampler(self) -> SamplerConfig:
+        """The sample maker's configuration the model was trained with: the manifest's
+        ``sampler_config``; for older manifests the training summary's, else its grid."""
+        from citf_core.sampling.config import SamplerConfig
+
+        m = self.manifest
+        recorded = m.get("sampler_config") or (m.get("training_summary") or {}).get("sampler")
+        if recorded:
+            return SamplerConfig(**recorded)
+        return SamplerConfig(
+            dt_s=float(m["dt_s"]),
+            history_steps=int(m["history_steps"]),
+            future_steps=int(m["future_steps"]),
+        )
 
     @property
     def mode_names(self) -> tuple[str, ...]:

@@ -9,7 +9,6 @@ from fastapi import Depends, Request
 from service.metrics import ServiceMetrics
 from service.predictor import Predictor
 from service.session.store import SessionStore
-from service.settings import ServiceSettings
 
 
 def _predictor(request: Request) -> Predictor:
@@ -24,11 +23,6 @@ def _metrics(request: Request) -> ServiceMetrics:
     return request.app.state.metrics
 
 
-def _settings(request: Request) -> ServiceSettings:
-    return request.app.state.settings
-
-
 PredictorDep = Annotated[Predictor, Depends(_predictor)]
 StoreDep = Annotated[SessionStore, Depends(_store)]
 MetricsDep = Annotated[ServiceMetrics, Depends(_metrics)]
-SettingsDep = Annotated[ServiceSettings, Depends(_settings)]

@@ -18,13 +18,11 @@ class SessionStore:
 
     def __init__(
         self,
-        factory: Callable[[], Session],
         max_sessions: int,
         ttl_s: float,
         evict_idle_s: float,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        self.factory = factory
         self.max_sessions = max_sessions
         self.ttl_s = ttl_s
         self.evict_idle_s = evict_idle_s
@@ -48,18 +46,6 @@ class SessionStore:
         """The live session or None."""
         self.expire()
         return self._sessions.get(session_id)
-
-    def get_or_create(self, session_id: str) -> tuple[Session, bool]:
-        """(session, created); makes room by evicting as described in the class doc."""
-        session = self.find(session_id)
-        if session is not None:
-            return session, False
-        if len(self._sessions) >= self.max_sessions:
-            self._evict_one()
-        session = self.factory()
-        self._sessions[session_id] = session
-        self._last_used[session_id] = self.clock()
-        return session, True
 
     def put(self, session_id: str, session: Session) -> None:
         """Store a session built elsewhere (a resumed one) under ``session_id``."""
