@@ -9,6 +9,7 @@ the model, and a full queue is refused at once (the API answers 503 with Retry-A
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import queue
 import threading
 import time
@@ -109,7 +110,11 @@ class InferenceWorker:
             jobs = self._gather()
             if not jobs:
                 return
-            self._execute(jobs)
+            try:
+                self._execute(jobs)
+            except Exception as exc:  # the thread must outlive any one batch
+                for job in jobs:
+                    _fail(job, exc)
 
     def _gather(self) -> list[_Job]:
         first = self._carry or self._queue.get()
@@ -141,7 +146,7 @@ class InferenceWorker:
             arrays = {name: getattr(pred, name).numpy() for name in PREDICTION_FIELDS}
         except Exception as exc:  # the model failing must fail the requests, not the thread
             for job in jobs:
-                job.loop.call_soon_threadsafe(_set_exception, job.future, exc)
+                _fail(job, exc)
             return
         inference_s = time.perf_counter() - started
         if self.observe is not None:
@@ -163,6 +168,12 @@ def _concat(batches: list[Batch]) -> Batch:
     if len(batches) == 1:
         return batches[0]
     return Batch(**{n: torch.cat([getattr(b, n) for b in batches]) for n in INPUT_FIELDS})
+
+
+def _fail(job: _Job, exc: BaseException) -> None:
+    """Hand ``exc`` to the job's request; a closed event loop has nobody left to tell."""
+    with contextlib.suppress(RuntimeError):
+        job.loop.call_soon_threadsafe(_set_exception, job.future, exc)
 
 
 def _set_result(future: asyncio.Future[InferenceResult], result: InferenceResult) -> None:

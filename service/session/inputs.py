@@ -52,7 +52,8 @@ def target_inputs(
     row_of = {vid: i for i, vid in enumerate(scene.ids.tolist())}
     full = np.asarray(scene.mask.all(axis=1))
     ready = [vid for vid in wanted if vid in row_of and full[row_of[vid]]]
-    pending = [vid for vid in wanted if vid not in set(ready)]
+    ready_set = set(ready)
+    pending = [vid for vid in wanted if vid not in ready_set]
     if not ready:
         return TargetInputs([], None, np.zeros(0, bool), pending, k, offset)
     rows = np.array([row_of[vid] for vid in ready], dtype=np.int64)

@@ -1,0 +1,48 @@
+"""The inference thread outlives a failing batch: its requests fail, the next one is served."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+import torch
+
+from citf_core.batch import Batch
+from service.inference import InferenceWorker
+
+
+def _batch(rows: int = 2) -> Batch:
+    n, h = 3, 16
+    return Batch(
+        kinematics=torch.zeros(rows, n, h, 6),
+        safety=torch.zeros(rows, n, h, 5),
+        behaviour=torch.zeros(rows, n, h, 18),
+        agent_mask=torch.ones(rows, n, dtype=torch.bool),
+        history_mask=torch.ones(rows, n, h, dtype=torch.bool),
+        origin_xy_m=torch.zeros(rows, 2),
+        heading_rad=torch.zeros(rows),
+    )
+
+
+def test_a_failure_after_the_forward_pass_fails_the_job_not_the_thread(model) -> None:
+    calls: list[int] = []
+
+    def observe(size: int, seconds: float) -> None:
+        calls.append(size)
+        if len(calls) == 1:
+            raise RuntimeError("metrics backend down")
+
+    worker = InferenceWorker(model, 8, 0.0, 4, 1, observe)
+    worker.start()
+
+    async def run() -> None:
+        with pytest.raises(RuntimeError, match="metrics backend down"):
+            await asyncio.wait_for(worker.submit(_batch()), 30)
+        result = await asyncio.wait_for(worker.submit(_batch(3)), 30)
+        assert result.arrays["mu_m"].shape[0] == 3
+
+    try:
+        asyncio.run(run())
+        assert worker.alive and calls == [2, 3]
+    finally:
+        worker.stop()
