@@ -15,9 +15,10 @@ from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from citf_core.evaluation import evaluate_batches
+from citf_core.features.config import FeatureConfig
 from citf_core.model.checkpoint import save_checkpoint
 from citf_core.model.config import CITFConfig
-from citf_core.model.inputs import predict
+from citf_core.model.inputs import predict, step_validity
 from citf_core.model.normalization import fit_normalization
 from citf_core.model.registry import build_model
 from citf_core.sampling.shards import SampleTensors
@@ -28,16 +29,22 @@ from citf_core.training.loss import MultiTaskLoss
 STATE_FILE, LAST_FILE, BEST_FILE, METRICS_FILE = "state.pt", "last.pt", "best.pt", "metrics.csv"
 
 
-def new_model(cfg: TrainConfig, model_config: dict[str, Any], train: SampleTensors) -> nn.Module:
-    """A fresh model of cfg.model whose input statistics are fit on training samples."""
+def new_model(
+    cfg: TrainConfig,
+    model_config: dict[str, Any],
+    train: SampleTensors,
+    ttc_max_s: float = FeatureConfig().ttc_max_s,
+) -> nn.Module:
+    """A fresh model of cfg.model whose input statistics are fit on training samples;
+    ttc_max_s: the samples' feature configuration (the ttc transform divides by it)."""
     g = torch.Generator().manual_seed(cfg.seed)
     idx = torch.randperm(len(train), generator=g)[: cfg.normalization_samples]
     b = train.batch(idx)
-    valid = b.history_mask & b.agent_mask[:, :, None]
+    valid = step_validity(b.agent_mask, b.history_mask)
     config = dict(model_config)
     if cfg.model == "citf":
         config = CITFConfig.ablation(cfg.ablation, **config).to_dict()
-    stats = fit_normalization(b.kinematics, b.safety, b.behaviour, valid, ttc_max_s=10.0)
+    stats = fit_normalization(b.kinematics, b.safety, b.behaviour, valid, ttc_max_s=ttc_max_s)
     torch.manual_seed(cfg.seed)
     return build_model(cfg.model, config, stats)
 

@@ -50,10 +50,14 @@ def load_splits(dirs: list[Path], split: str) -> SampleTensors:
 
 
 def _initial_model(
-    cfg: TrainConfig, model_config: dict[str, Any], train: SampleTensors, init: Path | None
+    cfg: TrainConfig,
+    model_config: dict[str, Any],
+    train: SampleTensors,
+    init: Path | None,
+    ttc_max_s: float,
 ) -> torch.nn.Module:
     if init is None:
-        return new_model(cfg, model_config, train)
+        return new_model(cfg, model_config, train, ttc_max_s)
     from citf_core.model.checkpoint import load_checkpoint
 
     ckpt = load_checkpoint(init)
@@ -94,7 +98,8 @@ def train_run(
         "device": str(world.device),
         "torch_threads": torch.get_num_threads(),
     }
-    model = _initial_model(cfg, model_config, train, init)
+    ttc_max_s = float(summary["features"]["ttc_max_s"])
+    model = _initial_model(cfg, model_config, train, init, ttc_max_s)
     if init is not None:
         summary["init"] = str(init)
     trainer = Trainer(model, cfg, out_dir, world, summary)
