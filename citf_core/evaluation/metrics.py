@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from citf_core.model.losses import bivariate_nll
+from citf_core.model.losses import target_mixture_nll
 from citf_core.model.prediction import Prediction
 
 HORIZONS_S = (1, 2, 3, 4, 5)
@@ -40,7 +40,5 @@ def min_over_modes(pred: Prediction, true_xy_m: Tensor, mask: Tensor) -> tuple[T
 
 def mixture_nll_per_point(pred: Prediction, true_xy_m: Tensor, mask: Tensor) -> Tensor:
     """(B,) -log p(future) of the mixture, divided by the observed points (nats/point)."""
-    per_point = bivariate_nll(pred.mu_m, pred.sigma_m, pred.rho, true_xy_m[:, None])
-    per_mode = (per_point * mask[:, None].to(per_point.dtype)).sum(dim=-1)
-    log_mix = torch.logsumexp(torch.log(pred.mode_prob.clamp(min=1e-12)) - per_mode, dim=1)
-    return -log_mix / mask.sum(dim=-1).clamp(min=1).to(log_mix.dtype)
+    nll = target_mixture_nll(pred, true_xy_m, mask)
+    return nll / mask.sum(dim=-1).clamp(min=1).to(nll.dtype)

@@ -22,14 +22,18 @@ def bivariate_nll(mu_m: Tensor, sigma_m: Tensor, rho: Tensor, xy_m: Tensor) -> T
     return 0.5 * quad + log_det + math.log(2.0 * math.pi)
 
 
-def mixture_nll(prediction: Prediction, future_xy_m: Tensor, future_mask: Tensor) -> Tensor:
-    """Mean over targets of -log sum_m p_m prod_t N(y_t | mode m), over observed steps.
+def target_mixture_nll(prediction: Prediction, future_xy_m: Tensor, future_mask: Tensor) -> Tensor:
+    """(B,) -log sum_m p_m prod_t N(y_t | mode m) over each target's observed steps.
 
-    future_xy_m (B, F, 2), future_mask (B, F) bool -> scalar.
+    future_xy_m (B, F, 2), future_mask (B, F) bool.
     """
     per_point = bivariate_nll(
         prediction.mu_m, prediction.sigma_m, prediction.rho, future_xy_m[:, None]
     )
     per_mode = (per_point * future_mask[:, None].to(per_point.dtype)).sum(dim=-1)  # (B, M)
-    log_mix = torch.logsumexp(torch.log(prediction.mode_prob.clamp(min=1e-12)) - per_mode, dim=1)
-    return -log_mix.mean()
+    return -torch.logsumexp(torch.log(prediction.mode_prob.clamp(min=1e-12)) - per_mode, dim=1)
+
+
+def mixture_nll(prediction: Prediction, future_xy_m: Tensor, future_mask: Tensor) -> Tensor:
+    """Mean over targets of :func:`target_mixture_nll`: a scalar."""
+    return target_mixture_nll(prediction, future_xy_m, future_mask).mean()
