@@ -34,10 +34,12 @@ def history_snapshots(
     for j, (obs, hist) in enumerate(zip(snapshot.vehicles, histories, strict=True)):
         _check_history(hist, snapshot.timestamp_s, max_points, f"vehicles[{j}].history")
         tracks.append([*hist, (snapshot.timestamp_s, obs)])
+    stamps = [np.array([t for t, _ in track]) for track in tracks]  # once, not per time
     times = sorted({t for track in tracks for t, _ in track[:-1]})
     out = []
     for t in times:
-        present = [o for o in (_at(track, t) for track in tracks) if o is not None]
+        found = (_at(track, ts, t) for track, ts in zip(tracks, stamps, strict=True))
+        present = [o for o in found if o is not None]
         out.append(Snapshot(t, tuple(present)))
     return out
 
@@ -54,9 +56,9 @@ def _check_history(hist: Sequence[Timed], until_s: float, max_points: int, where
             raise InputError(f"{where}[{i}].t", f"{t!r} is not before the snapshot's timestamp")
 
 
-def _at(track: list[Timed], t: float) -> Observation | None:
-    """The track's observation at t: its own, interpolated inside its span, else None."""
-    ts = [p[0] for p in track]
+def _at(track: list[Timed], ts: np.ndarray, t: float) -> Observation | None:
+    """The track's observation at t (ts: its times): its own, interpolated inside its
+    span, else None."""
     i = int(np.searchsorted(ts, t))
     if i < len(ts) and ts[i] == t:
         return track[i][1]
