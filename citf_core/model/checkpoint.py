@@ -20,7 +20,6 @@ from torch import nn
 
 from citf_core.model.normalization import Normalization
 from citf_core.model.registry import (
-    TRAINABLE_KINDS,
     build_model,
     model_config,
     model_kind,
@@ -30,7 +29,11 @@ from citf_core.model.registry import (
 CHECKPOINT_FORMAT_VERSION = 1
 # Config fields added after checkpoints were first written, with the value that reproduces
 # what those checkpoints computed (the field's default may differ).
-LEGACY_CONFIG_VALUES = {"mu_scale_m": 1.0, "velocity_prior": False}
+_LEGACY_COMMON = {"mu_scale_m": 1.0, "velocity_prior": False}
+LEGACY_CONFIG_VALUES = {
+    "citf": {**_LEGACY_COMMON, "agent_history": False, "maneuver_history": False},
+    "lstm": _LEGACY_COMMON,
+}
 _REQUIRED = ("format_version", "model_kind", "model_config", "state_dict")
 
 
@@ -87,8 +90,7 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     payload = _read(p)
     stats = payload.get("normalization")
     config = dict(payload["model_config"])
-    if payload["model_kind"] in TRAINABLE_KINDS:
-        config = {**LEGACY_CONFIG_VALUES, **config}
+    config = {**LEGACY_CONFIG_VALUES.get(payload["model_kind"], {}), **config}
     try:
         model = build_model(
             payload["model_kind"],

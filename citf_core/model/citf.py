@@ -28,6 +28,7 @@ class CITF(nn.Module):
         self.config = config
         self.history_steps = config.history_steps
         self.relative_priority = config.relative_priority
+        self.agent_history = config.agent_history
         self.normalizer = InputNormalizer(normalization or Normalization())
         c = config
         self.safety = SafetyAssessment(c) if c.use_safety else None
@@ -50,6 +51,20 @@ class CITF(nn.Module):
         self.decoder = MultimodalDecoder(c)
         self.prior = VelocityPrior(c.future_steps, c.dt_s) if c.velocity_prior else None
 
+    def _priority_inputs(self, kinematics: Tensor, valid: Tensor) -> Tensor:
+        """Raw kinematics (B, N, H, 6) -> eq. 30's LSTM inputs (B, N, H, 12 or 18):
+        [h_bar_i (standardised p, v, a) ‖] S_i ‖ P_i0, zero at unobserved steps."""
+        if self.normalizer.legacy_priority:  # statistics fit before priority_scale existed
+            pooled = priority_inputs(
+                self.normalizer.kinematics(kinematics), valid, self.relative_priority
+            )
+        else:
+            raw = priority_inputs(kinematics, valid, self.relative_priority)
+            pooled = self.normalizer.priority(raw, self.relative_priority)
+        if self.agent_history:
+            pooled = torch.cat([self.normalizer.kinematics(kinematics), pooled], dim=-1)
+        return zero_invalid(pooled, valid)
+
     def _streams(
         self, kinematics: Tensor, safety: Tensor, behaviour: Tensor, valid: Tensor
     ) -> list[Tensor]:
@@ -61,14 +76,8 @@ class CITF(nn.Module):
             if self.behaviour is not None and self.embed_behaviour is not None:
                 o_behaviour = self.behaviour(behaviour, o_safety, valid)
                 streams.append(self.embed_behaviour(o_behaviour))
-        if self.normalizer.legacy_priority:  # statistics fit before priority_scale existed
-            pooled = priority_inputs(
-                self.normalizer.kinematics(kinematics), valid, self.relative_priority
-            )
-        else:
-            raw = priority_inputs(kinematics, valid, self.relative_priority)
-            pooled = self.normalizer.priority(raw, self.relative_priority)
-        streams.append(self.embed_priority(self.priority(zero_invalid(pooled, valid), valid)))
+        pooled = self._priority_inputs(kinematics, valid)
+        streams.append(self.embed_priority(self.priority(pooled, valid)))
         return streams
 
     def _extra_tokens(self, streams: list[Tensor]) -> tuple[Tensor | None, Tensor | None]:
@@ -114,7 +123,8 @@ class CITF(nn.Module):
             o_bar = self.pool(tokens, agent_mask)
         else:
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
-        out = self.decoder(o_bar)
+        target_history = zero_invalid(self.normalizer.kinematics(kinematics[:, :1]), valid[:, :1])
+        out = self.decoder(o_bar, target_history[:, 0])
         if self.prior is None:
             return out
         mu = out.mu_m + self.prior(raw_kin)

@@ -77,6 +77,12 @@ class CITFConfig:
     relative_priority: bool = True
     use_interaction: bool = True
     multimodal: bool = True
+    # h_bar_i of eq. 30: each agent's own standardised (p, v, a) history as a priority-LSTM
+    # input beside S_i and P_i0 (see docs/model.md)
+    agent_history: bool = True
+    # the maneuver heads also read the target's own standardised history (see decoder.py)
+    maneuver_history: bool = True
+    maneuver_history_dim: int = 32
 
     def __post_init__(self) -> None:
         _check_positive(self)

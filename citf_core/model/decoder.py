@@ -6,6 +6,13 @@ whole future (F steps x M modes x 5 parameters) and two heads to the maneuvers. 
 runs over the future, and none per mode: running an LSTM(128) over 25 future steps once per
 mode cost 14 of 17 ms for 30 targets in a prototype on the 2-core CPU, one pass under 2 ms.
 
+**Choice (maneuver heads):** with ``maneuver_history`` the two maneuver heads read, beside
+the decoder's summary, an MLP embedding of the target's own standardised (p, v, a) history
+(H x 6 values), as CS-LSTM's heads read the encoding of the target's own track. Reached
+only through the fused tokens and two LSTMs, the target's speed changes did not train the
+heads within our budgets: every CITF without it predicted "constant" for every test window
+(docs/model.md has the numbers).
+
 Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width.
 """
 
@@ -14,6 +21,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from citf_core.batch import N_KINEMATICS
 from citf_core.model.config import CITFConfig
 from citf_core.model.layers import TokenGroupNorm, gaussian_params, mlp, uniform_maneuvers
 from citf_core.model.prediction import PredictionTensors
@@ -49,11 +57,18 @@ class MultimodalDecoder(nn.Module):
         self.first = FTheta(config.lean_dim, d, config.decoder_groups)
         self.second = FTheta(d, d, config.decoder_groups)
         self.head = nn.Linear(d, self.n_modes * self.future_steps * 5)
-        self.lateral = nn.Linear(d, 3) if config.multimodal else None
-        self.longitudinal = nn.Linear(d, 3) if config.multimodal else None
+        ego = config.maneuver_history_dim if config.maneuver_history else 0
+        self.ego = (
+            mlp(config.history_steps * N_KINEMATICS, ego)
+            if config.maneuver_history and config.multimodal
+            else None
+        )
+        self.lateral = nn.Linear(d + ego, 3) if config.multimodal else None
+        self.longitudinal = nn.Linear(d + ego, 3) if config.multimodal else None
 
     def _maneuvers(self, summary: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """(B, d) -> lateral (B, 3), longitudinal (B, 3), modes (B, M) = their product."""
+        """(B, d [+ ego]) -> lateral (B, 3), longitudinal (B, 3), modes (B, M) = their
+        product."""
         if self.lateral is not None and self.longitudinal is not None:
             lat = torch.softmax(self.lateral(summary), dim=-1)
             lon = torch.softmax(self.longitudinal(summary), dim=-1)
@@ -62,10 +77,14 @@ class MultimodalDecoder(nn.Module):
         lat, lon = uniform_maneuvers(summary.shape[0], summary)
         return lat, lon, torch.ones_like(summary[:, :1])
 
-    def forward(self, o_bar: Tensor) -> PredictionTensors:
+    def forward(self, o_bar: Tensor, target_history: Tensor) -> PredictionTensors:
+        """o_bar (B, H, d_z), target_history (B, H, 6) standardised, 0 where unobserved."""
         b = o_bar.shape[0]
         summary = self.second(self.first(o_bar), last_only=True)[:, 0]  # (B, d): current step
         raw = self.head(summary).reshape(b, self.n_modes, self.future_steps, 5)
         mu, sigma, rho = gaussian_params(raw, self.mu_scale_m)
-        lat, lon, modes = self._maneuvers(summary)
+        heads_in = summary
+        if self.ego is not None:
+            heads_in = torch.cat([summary, self.ego(target_history.reshape(b, -1))], dim=-1)
+        lat, lon, modes = self._maneuvers(heads_in)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)

@@ -36,11 +36,12 @@ def priority_inputs(kinematics: Tensor, valid: Tensor, relative: bool) -> Tensor
 
 
 class PriorityEncoder(nn.Module):
-    """(B, N, H, 12) pooled position vectors -> (B, N, H, C_enc) priority features."""
+    """(B, N, H, 12 or 18) pooled position vectors -> (B, N, H, C_enc) priority features."""
 
     def __init__(self, config: CITFConfig) -> None:
         super().__init__()
-        self.lstm = nn.LSTM(2 * N_KINEMATICS, config.lstm_dim, batch_first=True)
+        width = (3 if config.agent_history else 2) * N_KINEMATICS  # [h_bar ‖] S ‖ P
+        self.lstm = nn.LSTM(width, config.lstm_dim, batch_first=True)
         d = config.encoder_dim
         self.attention = MultiHeadAttention(
             config.lstm_dim, config.lstm_dim, config.lstm_dim, d, config.encoder_heads

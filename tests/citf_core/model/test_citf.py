@@ -89,3 +89,17 @@ def test_empty_batch_is_refused_clearly(make_batch) -> None:
 def test_target_without_neighbours(make_batch) -> None:
     pred = predict(CITF(CITFConfig()), make_batch(batch=2, agents=1))
     assert pred.validity_errors() == []
+
+
+def test_priority_inputs_carry_each_agents_own_history(make_batch) -> None:
+    """h_bar_i of eq. 30: the target's own (p, v, a) reach the priority LSTM; without it
+    the target's P_i0 is 0 and its speed is visible only as step differences."""
+    batch = make_batch(batch=2, agents=3)
+    valid = batch.agent_mask[:, :, None] & batch.history_mask
+    with_history = CITF(CITFConfig())._priority_inputs(batch.kinematics, valid)
+    without = CITF(CITFConfig(agent_history=False))._priority_inputs(batch.kinematics, valid)
+    assert with_history.shape[-1] == 18 and without.shape[-1] == 12
+    torch.testing.assert_close(with_history[..., 6:], without)
+    target_now = with_history[:, 0, -1, :6]
+    torch.testing.assert_close(target_now, batch.kinematics[:, 0, -1])  # identity statistics
+    assert (with_history[~valid] == 0).all()

@@ -161,3 +161,19 @@ def test_checkpoint_from_before_mu_scale_keeps_unscaled_means(tmp_path: Path) ->
     del payload["model_config"]["mu_scale_m"]
     torch.save(payload, path)
     assert load_checkpoint(path).model.config.mu_scale_m == 1.0
+
+
+@pytest.mark.parametrize("field", ["agent_history", "maneuver_history"])
+def test_checkpoint_from_before_an_input_switch_rebuilds_its_network(
+    field: str, tmp_path: Path, make_batch
+) -> None:
+    model = CITF(CITFConfig(**{field: False})).eval()
+    path = save_checkpoint(tmp_path / "c.pt", model)
+    payload = torch.load(path, weights_only=True)
+    del payload["model_config"][field]
+    torch.save(payload, path)
+    loaded = load_checkpoint(path).model
+    assert getattr(loaded.config, field) is False
+    batch = make_batch(batch=2, agents=3)
+    with torch.no_grad():
+        assert _close(predict(model, batch), predict(loaded, batch), tol=1e-7)
