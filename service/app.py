@@ -13,7 +13,6 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from citf_core.features import FeatureConfig
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
@@ -78,7 +77,7 @@ def build_predictor(
     """Sessions, store and worker configured from the settings and the model's manifest."""
     m = model.manifest
     config = SessionConfig(  # the model's own training windows
-        model.sampler, FeatureConfig(), settings.max_gap_s, settings.max_vehicles
+        model.sampler, model.features, settings.max_gap_s, settings.max_vehicles
     )
     store = SessionStore(
         settings.max_sessions,

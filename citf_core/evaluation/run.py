@@ -40,8 +40,7 @@ class LoadedModel:
 def _configs(summary: dict[str, Any] | None) -> tuple[SamplerConfig, FeatureConfig]:
     summary = summary or {}
     sampler = SamplerConfig(**summary["sampler"]) if "sampler" in summary else SamplerConfig()
-    feats = {k: v for k, v in summary.get("features", {}).items() if k != "schema_version"}
-    return sampler, FeatureConfig(**feats)
+    return sampler, FeatureConfig.from_record(summary.get("features"))
 
 
 def load_any_model(spec: str) -> LoadedModel:
@@ -55,8 +54,7 @@ def load_any_model(spec: str) -> LoadedModel:
     path = Path(spec)
     if path.is_dir():
         exported = load_exported(path)
-        _, feats = _configs(exported.manifest.get("training_summary"))
-        return LoadedModel(exported.module, path.name, exported.sampler, feats)
+        return LoadedModel(exported.module, path.name, exported.sampler, exported.features)
     ckpt = load_checkpoint(path)
     sampler, feats = _configs(ckpt.training_summary)
     return LoadedModel(ckpt.model, f"{path.parent.name}/{path.name}", sampler, feats)

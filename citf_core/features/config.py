@@ -43,3 +43,9 @@ class FeatureConfig:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able record of the configuration (for manifests)."""
         return {"schema_version": FEATURE_SCHEMA_VERSION, **asdict(self)}
+
+    @classmethod
+    def from_record(cls, record: dict[str, Any] | None) -> FeatureConfig:
+        """Inverse of :meth:`to_dict` (the schema version is checked by the caller);
+        None or an empty record gives the defaults."""
+        return cls(**{k: v for k, v in (record or {}).items() if k != "schema_version"})

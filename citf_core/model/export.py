@@ -49,7 +49,10 @@ def build_manifest(
         "model_config": config.to_dict(),
         "parameter_count": count_parameters(model),
         "feature_schema_version": FEATURE_SCHEMA_VERSION,
-        "feature_config": (feature_config or FeatureConfig()).to_dict(),
+        # the features of the training samples (what the service must compute)
+        "feature_config": (
+            feature_config or FeatureConfig.from_record((training_summary or {}).get("features"))
+        ).to_dict(),
         "dt_s": config.dt_s,
         "history_steps": config.history_steps,
         "future_steps": config.future_steps,

@@ -1,8 +1,10 @@
 """The one loader of exported models (evaluation and the service go through it).
 
 It refuses, with a ValueError naming the problem, a directory without a readable manifest
-or model, and a manifest whose feature schema version or feature configuration differs from
-the running code's: features computed differently from training would be silently wrong.
+or model, a manifest whose feature schema version differs from the running code's, and,
+when the caller names the feature configuration it will compute, a manifest recording
+another one: features computed differently from training would be silently wrong.
+Callers that compute what the model asks for read :attr:`ExportedModel.features`.
 """
 
 from __future__ import annotations
@@ -54,6 +56,11 @@ class ExportedModel:
     def history_steps(self) -> int:
         """H the model expects."""
         return int(self.manifest["history_steps"])
+
+    @property
+    def features(self) -> FeatureConfig:
+        """The feature configuration of the training samples (the manifest's)."""
+        return FeatureConfig.from_record(self.manifest["feature_config"])
 
     @property
     def sampler(self) -> SamplerConfig:
@@ -114,13 +121,23 @@ def read_manifest(path: Path) -> dict[str, Any]:
     return manifest
 
 
-def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig) -> None:
-    """Raise ValueError unless the manifest's features are the running code's."""
+def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | None) -> None:
+    """Raise ValueError unless the manifest's features are of the running code's schema, a
+    valid configuration, and (when given) ``feature_config``."""
     if manifest["feature_schema_version"] != FEATURE_SCHEMA_VERSION:
         raise ValueError(
             f"model was exported with feature schema version {manifest['feature_schema_version']}, "
             f"the running code computes version {FEATURE_SCHEMA_VERSION}; re-export or retrain it"
         )
+    recorded = manifest["feature_config"]
+    try:
+        if not isinstance(recorded, dict):
+            raise TypeError(f"expected an object, got {recorded!r}")
+        FeatureConfig.from_record(recorded)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"manifest feature_config is not valid: {exc}") from exc
+    if feature_config is None:
+        return
     expected = feature_config.to_dict()
     if manifest["feature_config"] != expected:
         diff = sorted(
@@ -135,12 +152,13 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig) ->
 
 
 def load_exported(path: str | Path, feature_config: FeatureConfig | None = None) -> ExportedModel:
-    """Load ``path/model.ts`` after checking ``path/manifest.json`` against the running code."""
+    """Load ``path/model.ts`` after checking ``path/manifest.json`` against the running code
+    (and against ``feature_config`` when given; see the module docstring)."""
     root = Path(path)
     if not root.is_dir():
         raise ValueError(f"exported model directory not found: {root}")
     manifest = read_manifest(root)
-    check_compatible(manifest, feature_config or FeatureConfig())
+    check_compatible(manifest, feature_config)
     model_file = root / MODEL_FILE
     if not model_file.is_file():
         raise ValueError(f"{root}: no {MODEL_FILE}")

@@ -85,8 +85,22 @@ def test_loader_refuses_other_feature_config(tmp_path: Path) -> None:
     out = _exported(tmp_path)
     _edit_manifest(out, feature_config=FeatureConfig(graph_radius_m=30.0).to_dict())
     with pytest.raises(ValueError, match="graph_radius_m"):
-        load_exported(out)
+        load_exported(out, FeatureConfig())
     assert load_exported(out, FeatureConfig(graph_radius_m=30.0)).manifest["model_kind"] == "cv"
+    assert load_exported(out).features == FeatureConfig(graph_radius_m=30.0)
+
+
+def test_loader_refuses_invalid_feature_config(tmp_path: Path) -> None:
+    out = _exported(tmp_path)
+    _edit_manifest(out, feature_config={"schema_version": 1, "radius": 3.0})
+    with pytest.raises(ValueError, match="feature_config is not valid"):
+        load_exported(out)
+
+
+def test_export_records_the_training_samples_features(tmp_path: Path) -> None:
+    summary = {"features": FeatureConfig(ttc_max_s=8.0).to_dict()}
+    out = export_model(build_model("cv"), tmp_path / "m", training_summary=summary)
+    assert load_exported(out).features == FeatureConfig(ttc_max_s=8.0)
 
 
 @pytest.mark.parametrize(
