@@ -21,9 +21,10 @@ ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_
 RUN pip install --index-url https://download.pytorch.org/whl/cpu torch==2.13.0
 COPY --from=build /wheels /wheels
 RUN pip install "$(ls /wheels/citf-*.whl)[service]" && rm -rf /wheels
-# Compile the numba feature loops into the package's cache now (root can write there; the
-# service user then only reads it), so a container starts in seconds, not compiles.
-RUN python -c "from citf_core.features.kernels import compile_kernels; compile_kernels()"
+# Compile the numba loops (features, path JSON) into the packages' caches now (root can
+# write there; the service user then only reads them), so a container starts in seconds.
+RUN python -c "from citf_core.features.kernels import compile_kernels; compile_kernels(); \
+    from service.path_json import compile_renderer; compile_renderer()"
 
 RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin citf
 WORKDIR /app

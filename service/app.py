@@ -22,6 +22,7 @@ from service.api.errors import error_body, on_input_error, on_validation_error
 from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
 from service.inference import InferenceWorker, QueueFullError
 from service.metrics import ServiceMetrics
+from service.path_json import compile_renderer
 from service.predictor import ModelIdentity, Predictor
 from service.session import InputError, SessionConfig
 from service.session.store import SessionStore
@@ -40,6 +41,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         limit_blas_threads(1)
         compile_kernels()  # the feature loops: seconds on a cold cache, not on a request
+        compile_renderer()  # the path-to-JSON loop, likewise
         torch.set_num_threads(settings.torch_threads)
         loaded = (model or load_exported(settings.model_path)).split_rows(settings.inference_parts)
         predictor = build_predictor(settings, loaded, metrics)

@@ -1,4 +1,5 @@
-"""The ``objects`` of a prediction response as plain dicts (built fast, JSON-ready)."""
+"""The ``objects`` of a prediction response as dicts for orjson (built fast, JSON-ready):
+each path's points are pre-rendered JSON text (:mod:`service.path_json`)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,13 @@ import numpy as np
 
 from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
 from service.inference import InferenceResult, world_paths
+from service.path_json import render_paths
 from service.session import SessionConfig, TargetInputs
 
-# Path numbers to 1e-6 (m, s, or unitless rho): far below any prediction's sigma, and the
-# shortest repr of a rounded float is ~10 digits instead of 17, so a 30-vehicle response
-# shrinks from ~1 MB to ~0.6 MB (and t reads 0.6, not 0.6000000000000001).
-_DECIMALS = 6
+# Path numbers are written to 1e-6 (m, s, or unitless rho; service.path_json.DECIMALS):
+# far below any prediction's sigma, and ~10 digits instead of a float's 17, so a
+# 30-vehicle response is ~0.65 MB instead of ~1 MB (and t reads 0.6, not
+# 0.6000000000000001).
 
 
 def build_objects(
@@ -31,22 +33,11 @@ def build_objects(
         a["mu_m"], a["sigma_m"], a["rho"], inputs.inputs.origin_xy_m,
         inputs.inputs.heading_rad, inputs.offset_s, dt,
     )  # fmt: skip
-    steps = paths.xy_m.shape[2]
+    b, modes, steps = paths.rho.shape
     t = np.broadcast_to((np.arange(1, steps + 1) * dt)[None, None], paths.rho.shape)
-    table = np.round(
-        np.stack(
-            [
-                t,
-                paths.xy_m[..., 0],
-                paths.xy_m[..., 1],
-                paths.sigma_x_m,
-                paths.sigma_y_m,
-                paths.rho,
-            ],
-            -1,
-        ),
-        _DECIMALS,
-    ).tolist()  # (B, M, F, 6) as lists: one conversion for the whole response
+    columns = [t, paths.xy_m[..., 0], paths.xy_m[..., 1], paths.sigma_x_m, paths.sigma_y_m]
+    table = np.stack([*columns, paths.rho], -1)  # (B, M, F, 6)
+    rendered = render_paths(table.reshape(b * modes, steps, 6))
     mode_prob = a["mode_prob"].tolist()
     labels = [_mode_labels(name) for name in mode_names]
     objects = []
@@ -62,9 +53,9 @@ def build_objects(
                         "longitudinal": labels[m][1]
                         or _argmax(a["longitudinal_prob"][i], LONGITUDINAL_MANEUVERS),
                         "time_step": dt,
-                        "path": _points(table[i][m]),
+                        "path": rendered[i * modes + m],
                     }
-                    for m in range(len(mode_names))
+                    for m in range(modes)
                 ],
                 "flags": {
                     "interpolated": bool(inputs.interpolated[i]),
@@ -73,15 +64,6 @@ def build_objects(
             }
         )
     return objects
-
-
-def _points(rows: list[list[float]]) -> list[dict[str, float]]:
-    """[t, x, y, sigma_x, sigma_y, rho] rows -> path point dicts (a dict display is ~2x
-    faster than dict(zip(...)), and a response holds 30 x 9 x 25 of them)."""
-    return [
-        {"t": t, "x": x, "y": y, "sigma_x": sx, "sigma_y": sy, "rho": rho}
-        for t, x, y, sx, sy, rho in rows
-    ]
 
 
 def _mode_labels(name: str) -> tuple[str | None, str | None]:

@@ -1,26 +1,19 @@
-"""Fast JSON responses: orjson when installed (responses hold ~40k floats), else stdlib."""
+"""JSON for responses: orjson (responses hold ~40k floats, and their path points arrive
+as pre-rendered ``orjson.Fragment`` text that only orjson can embed)."""
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable
 from typing import Any
 
-from fastapi.responses import JSONResponse, Response
+import orjson
+from fastapi.responses import Response
 
-try:
-    import orjson
 
-    def dumps(obj: Any) -> str:
-        return orjson.dumps(obj).decode()
+def dumps(obj: Any) -> str:
+    """``obj`` as JSON text."""
+    return orjson.dumps(obj).decode()
 
-    def _orjson_response(obj: Any) -> Response:
-        return Response(orjson.dumps(obj), media_type="application/json")
 
-    JSON_RESPONSE: Callable[[Any], Response] = _orjson_response
-except ImportError:  # pragma: no cover - depends on the environment
-
-    def dumps(obj: Any) -> str:
-        return json.dumps(obj, allow_nan=False)
-
-    JSON_RESPONSE = JSONResponse
+def json_response(obj: Any, status_code: int = 200) -> Response:
+    """An application/json response of ``obj``."""
+    return Response(orjson.dumps(obj), status_code=status_code, media_type="application/json")

@@ -9,7 +9,7 @@ from fastapi.responses import JSONResponse
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from service.api.deps import MetricsDep, PredictorDep, StoreDep
-from service.api.json import JSON_RESPONSE
+from service.api.json import json_response
 from service.api.schemas import ErrorResponse, PredictRequest, PredictResponse, SessionInfo
 from service.session.observation import id_order_key
 
@@ -22,7 +22,7 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 @router.post("/v1/predict", response_model=PredictResponse, responses=_ERRORS)
 async def predict(body: PredictRequest, predictor: PredictorDep) -> Response:
     """Advance ``session_id`` (or a stateless throwaway session) and predict."""
-    return JSON_RESPONSE(await predictor.predict(body, body.session_id))
+    return json_response(await predictor.predict(body, body.session_id))
 
 
 @router.get("/v1/sessions/{session_id}", response_model=SessionInfo, responses=_ERRORS)

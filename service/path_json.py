@@ -1,0 +1,111 @@
+"""Path points rendered straight to JSON text by a compiled loop.
+
+A 30-vehicle response holds 30 x 9 x 25 path points of six numbers each. Building 6,750
+Python dicts and letting orjson format their 40,500 floats took ~6 ms of a ~25 ms budget;
+this writes the same text (``[{"t":0.2,"x":...,"rho":...},...]`` per path) from the
+(P, F, 6) array in one compiled pass, and the response embeds each path as an
+``orjson.Fragment``.
+
+Numbers are written in fixed point with ``DECIMALS`` digits, trailing zeros trimmed (at
+least one kept, so every number reads as a float): the decimal string of n / 10^6 with
+n = rint(v * 10^6), which parses to the very float ``np.round(v, 6)`` gives. Values too
+large for that (|v| >= 1e12) or not finite are refused (ValueError): the caller's inputs
+are finite world coordinates, so that would be a bug, not data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import orjson
+from numba import njit
+
+DECIMALS = 6
+POINT_KEYS = ("t", "x", "y", "sigma_x", "sigma_y", "rho")
+_SCALE = 10**DECIMALS
+_LIMIT = 1e12  # |v| * 10^6 stays well inside int64 and float64's exact integers
+# The fixed text before each of a point's six numbers: {"t":  ,"x":  ...  ,"rho":
+_PREFIXES = tuple(
+    np.frombuffer((("{" if i == 0 else ",") + f'"{k}":').encode(), dtype=np.uint8)
+    for i, k in enumerate(POINT_KEYS)
+)
+# longest number: sign, 13 integer digits, point, 6 decimals; plus prefixes and brackets
+_MAX_POINT_BYTES = sum(len(p) for p in _PREFIXES) + 6 * (1 + 13 + 1 + DECIMALS) + 2
+
+
+@njit(cache=True, nogil=True)
+def _write_number(out: np.ndarray, pos: int, value: float) -> int:
+    """Write ``value`` at out[pos:], return the new end (see the module docstring)."""
+    n = np.int64(np.rint(value * _SCALE))
+    if n < 0:
+        out[pos] = 45  # '-'
+        pos += 1
+        n = -n
+    whole, frac = n // _SCALE, n % _SCALE
+    digits = np.empty(20, dtype=np.uint8)
+    count = 0
+    while True:
+        digits[count] = 48 + whole % 10
+        count += 1
+        whole //= 10
+        if whole == 0:
+            break
+    for j in range(count - 1, -1, -1):
+        out[pos] = digits[j]
+        pos += 1
+    out[pos] = 46  # '.'
+    pos += 1
+    kept = DECIMALS
+    while kept > 1 and frac % 10 == 0:
+        frac //= 10
+        kept -= 1
+    for j in range(kept - 1, -1, -1):
+        out[pos + j] = 48 + frac % 10
+        frac //= 10
+    return pos + kept
+
+
+@njit(cache=True, nogil=True)
+def _render(table: np.ndarray, prefixes: tuple, out: np.ndarray, ends: np.ndarray) -> None:
+    """table (P, F, 6) -> out holds P JSON arrays back to back; ends (P,) their ends."""
+    pos = 0
+    for p in range(table.shape[0]):
+        out[pos] = 91  # '['
+        pos += 1
+        for f in range(table.shape[1]):
+            if f > 0:
+                out[pos] = 44  # ','
+                pos += 1
+            for c in range(6):
+                prefix = prefixes[c]
+                for j in range(prefix.shape[0]):
+                    out[pos + j] = prefix[j]
+                pos += prefix.shape[0]
+                pos = _write_number(out, pos, table[p, f, c])
+            out[pos] = 125  # '}'
+            pos += 1
+        out[pos] = 93  # ']'
+        pos += 1
+        ends[p] = pos
+
+
+def render_paths(table: np.ndarray) -> list[orjson.Fragment]:
+    """(P, F, 6) [t, x, y, sigma_x, sigma_y, rho] rows -> P path arrays as JSON fragments."""
+    values = np.ascontiguousarray(table, dtype=np.float64)
+    if values.ndim != 3 or values.shape[2] != len(POINT_KEYS):
+        raise ValueError(f"expected a (P, F, {len(POINT_KEYS)}) table, got {values.shape}")
+    if not np.isfinite(values).all() or (np.abs(values) >= _LIMIT).any():
+        raise ValueError("path values must be finite and below 1e12 in magnitude")
+    paths, steps = values.shape[0], values.shape[1]
+    if paths == 0:
+        return []
+    out = np.empty(paths * (steps * _MAX_POINT_BYTES + 2), dtype=np.uint8)
+    ends = np.empty(paths, dtype=np.int64)
+    _render(values, _PREFIXES, out, ends)
+    text = out[: ends[-1]].tobytes()
+    starts = [0, *ends[:-1].tolist()]
+    return [orjson.Fragment(text[a:b]) for a, b in zip(starts, ends.tolist(), strict=True)]
+
+
+def compile_renderer() -> None:
+    """Compile (or load from numba's on-disk cache) the loop before the first request."""
+    render_paths(np.zeros((1, 2, len(POINT_KEYS))))
