@@ -41,17 +41,14 @@ def _write_number(out: np.ndarray, pos: int, value: float) -> int:
         pos += 1
         n = -n
     whole, frac = n // _SCALE, n % _SCALE
-    digits = np.empty(20, dtype=np.uint8)
-    count = 0
-    while True:
-        digits[count] = 48 + whole % 10
-        count += 1
+    width, rest = 1, whole // 10
+    while rest > 0:
+        width += 1
+        rest //= 10
+    for j in range(width - 1, -1, -1):  # digits from the last, no scratch buffer
+        out[pos + j] = 48 + whole % 10
         whole //= 10
-        if whole == 0:
-            break
-    for j in range(count - 1, -1, -1):
-        out[pos] = digits[j]
-        pos += 1
+    pos += width
     out[pos] = 46  # '.'
     pos += 1
     kept = DECIMALS
