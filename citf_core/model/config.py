@@ -45,7 +45,7 @@ def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
 
 @dataclass(frozen=True)
 class CITFConfig:
-    """Sizes and switches of CITF; the defaults give 291K parameters (paper: 294.61K).
+    """Sizes and switches of CITF; the defaults give 295K parameters (paper: 294.61K).
 
     The paper gives no widths. The defaults keep the per-agent, per-step encoders narrow
     (they run on B x N x H tokens) and put most parameters in the decoder, which runs once
