@@ -36,11 +36,12 @@ clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
 # The shipped default model, end to end (about 55 min on the 2-core CPU machine: 3 min of
-# SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread each, in
-# two recipes: "mixed" = 3 epochs on SUMO + US-101 (~15 min) then 8 min of fine-tuning on
-# US-101; "real" = 8 min on US-101 alone, seeds 0, 1, 2 (seed 0 beside the fine-tuning,
-# 4 runs on 2 cores; seeds 1, 2 two at a time). Each model ships the candidate with the
-# best validation ADE (US-101 scenes $(VAL_GROUPS)). docs/results.md describes what came out.
+# SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread and one
+# core each, in two recipes: "mixed" = 3 epochs on SUMO + US-101 (~13 min) then 8 min of
+# fine-tuning on US-101; "real" = 8 min on US-101 alone, seeds 0, 1, 2; two runs at a
+# time, so every time-budgeted run has a core to itself). Each model ships the candidate
+# with the best validation ADE (US-101 scenes $(VAL_GROUPS)). docs/results.md describes
+# what came out.
 # The validation scenes are the ones `citf data val-groups` picks by maneuver mix (labels
 # only; docs/data.md): a split by scene number alone (13, 14) held 27 speed changes in
 # 4,118 windows, so it selected checkpoints for steady traffic.
@@ -77,6 +78,8 @@ train-default: setup
 	for m in citf lstm; do \
 		$(BIN)/citf train $(TUNE_ARGS) --model $$m --init $(RUNS)/$$m-default/last.pt \
 			--out $(RUNS)/$$m-ft & \
+	done; wait
+	for m in citf lstm; do \
 		$(BIN)/citf train $(TUNE_ARGS) --model $$m --out $(RUNS)/$$m-us101 & \
 	done; wait
 	for s in 1 2; do \
