@@ -14,6 +14,9 @@ class SessionStore:
 
     When full, a new session evicts the least recently used session idle for at least
     ``evict_idle_s``; if every session was used more recently than that, SessionLimitError.
+    ``_last_used`` is kept in order of use (a touched session moves to the end; the clock
+    is monotonic), so expiry and eviction read from its front instead of scanning every
+    session on every request.
     """
 
     def __init__(
@@ -57,6 +60,7 @@ class SessionStore:
     def touch(self, session_id: str) -> None:
         """Mark the session as used now."""
         if session_id in self._sessions:
+            self._last_used.pop(session_id, None)
             self._last_used[session_id] = self.clock()
 
     def delete(self, session_id: str) -> None:
@@ -67,7 +71,10 @@ class SessionStore:
     def expire(self) -> None:
         """Drop sessions unused for longer than the TTL."""
         now = self.clock()
-        for sid in [s for s, t in self._last_used.items() if now - t > self.ttl_s]:
+        while self._last_used:
+            sid, last = next(iter(self._last_used.items()))
+            if now - last <= self.ttl_s:
+                return
             self._drop(sid)
 
     def tracked_vehicles(self) -> int:
@@ -76,7 +83,7 @@ class SessionStore:
 
     def _evict_one(self) -> None:
         now = self.clock()
-        sid, last = min(self._last_used.items(), key=lambda item: item[1])
+        sid, last = next(iter(self._last_used.items()))  # the least recently used
         if now - last < self.evict_idle_s:
             raise SessionLimitError(
                 "session_id",
