@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from citf_core.sampling.frame import rotation, to_world_frame
+from citf_core.sampling.frame import to_world_frame
 
 _MIN_SIGMA_M = 1e-6
 _MAX_RHO = 1.0 - 1e-6
@@ -59,10 +59,23 @@ def world_paths(
     r = np.clip(shift_steps(rho.astype(np.float64)[..., None], w)[..., 0], -_MAX_RHO, _MAX_RHO)
     b, m, f, _ = mu.shape
     xy = to_world_frame(mu.reshape(b, m * f, 2), origin_xy_m, heading_rad).reshape(mu.shape)
-    sx, sy = sig[..., 0], sig[..., 1]
-    cov = np.stack([np.stack([sx * sx, r * sx * sy], -1), np.stack([r * sx * sy, sy * sy], -1)], -2)
-    back = np.swapaxes(rotation(heading_rad), -1, -2)[:, None, None]  # (B, 1, 1, 2, 2)
-    world = back @ cov @ np.swapaxes(back, -1, -2)
-    sx_w, sy_w = np.sqrt(world[..., 0, 0]), np.sqrt(world[..., 1, 1])
-    rho_w = np.clip(world[..., 0, 1] / (sx_w * sy_w), -_MAX_RHO, _MAX_RHO)
+    xx, yy, xy_cov = _rotate_covariance(sig[..., 0], sig[..., 1], r, heading_rad)
+    sx_w, sy_w = np.sqrt(xx), np.sqrt(yy)
+    rho_w = np.clip(xy_cov / (sx_w * sy_w), -_MAX_RHO, _MAX_RHO)
     return WorldPaths(xy, sx_w, sy_w, rho_w)
+
+
+def _rotate_covariance(
+    sx: np.ndarray, sy: np.ndarray, rho: np.ndarray, heading_rad: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """R Sigma R^T written out, R the rotation by +heading (target frame -> world):
+    sx, sy, rho (B, M, F), heading (B,) -> var_x, var_y, cov_xy (B, M, F). Elementwise,
+    instead of 6,750 stacked 2 x 2 products per response."""
+    c = np.cos(heading_rad)[:, None, None]
+    s = np.sin(heading_rad)[:, None, None]
+    a2, b2, ab = sx * sx, sy * sy, rho * sx * sy
+    cc, ss, cs = c * c, s * s, c * s
+    var_x = cc * a2 - 2.0 * cs * ab + ss * b2
+    var_y = ss * a2 + 2.0 * cs * ab + cc * b2
+    cov_xy = cs * (a2 - b2) + (cc - ss) * ab
+    return var_x, var_y, cov_xy
