@@ -131,8 +131,18 @@ class Predictor:
                 self.metrics.reused.inc(inputs.size)
                 return replace(session.reusable[1], queue_s=0.0, inference_s=0.0, batch_size=0)
         result = await self.worker.submit(inputs.inputs.to_batch())
-        if not all(np.isfinite(a).all() for a in result.arrays.values()):
+        if not all(_within_bounds(a) for a in result.arrays.values()):
             raise InputError("vehicles", "these inputs are outside what the model can predict")
         if session is not None:
             session.reusable = (key, result)
         return result
+
+
+# Model outputs beyond this (metres in the target frame, or unitless) are not predictions;
+# with world coordinates bounded at 1e7 m by the schema it also keeps every path number
+# inside what service.path_json can write.
+_MAX_OUTPUT = 1e9
+
+
+def _within_bounds(values: np.ndarray) -> bool:
+    return bool(np.isfinite(values).all() and (np.abs(values) < _MAX_OUTPUT).all())

@@ -14,6 +14,6 @@ def dumps(obj: Any) -> str:
     return orjson.dumps(obj).decode()
 
 
-def json_response(obj: Any, status_code: int = 200) -> Response:
-    """An application/json response of ``obj``."""
-    return Response(orjson.dumps(obj), status_code=status_code, media_type="application/json")
+def json_response(obj: Any) -> Response:
+    """An application/json response (200) of ``obj``."""
+    return Response(orjson.dumps(obj), media_type="application/json")
