@@ -10,8 +10,8 @@ mode cost 14 of 17 ms for 30 targets in a prototype on the 2-core CPU, one pass 
 the decoder's summary, an MLP embedding of the target's own standardised (p, v, a) history
 (H x 6 values), as CS-LSTM's heads read the encoding of the target's own track. Reached
 only through the fused tokens and two LSTMs, the target's speed changes did not train the
-heads within our budgets: every CITF without it predicted "constant" for every test window
-(docs/model.md has the numbers).
+heads within our budgets: every real-recipe CITF without it scored exactly the share of
+"constant" on the test windows (docs/model.md has the numbers).
 
 Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width.
 """
