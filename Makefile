@@ -91,6 +91,20 @@ train-default: setup
 		--out models/citf-default --force
 	cp $$($(BEST_OF) $(addprefix $(RUNS)/lstm-,$(CANDIDATES)))/best.pt $(RUNS)/lstm-final.pt
 
+# Seed 1 of the mixed recipe for both models (~22 min): is the shipped result one lucky
+# seed? Not candidates; docs/results.md shows them beside the shipped rows.
+.PHONY: seed-check
+seed-check: setup
+	for m in citf lstm; do \
+		( $(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --seed 1 --model $$m \
+			--out $(RUNS)/$$m-default-s1 && \
+		$(BIN)/citf train $(TUNE_ARGS) --seed 1 --model $$m \
+			--init $(RUNS)/$$m-default-s1/last.pt --out $(RUNS)/$$m-ft-s1 ) & \
+	done; wait
+	for r in citf-default-s1 citf-ft-s1 lstm-default-s1 lstm-ft-s1; do \
+		$(BIN)/citf evaluate --model $(RUNS)/$$r/best.pt $(TEST_DATA) --json $(RUNS)/eval/$$r.json; \
+	done
+
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
 # one small budget for every run (4 min, one thread, US-101 training scenes only).
 ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 4 --threads 1 --seed 0
