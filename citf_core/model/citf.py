@@ -51,22 +51,26 @@ class CITF(nn.Module):
         self.decoder = MultimodalDecoder(c)
         self.prior = VelocityPrior(c.future_steps, c.dt_s) if c.velocity_prior else None
 
-    def _priority_inputs(self, kinematics: Tensor, valid: Tensor) -> Tensor:
-        """Raw kinematics (B, N, H, 6) -> eq. 30's LSTM inputs (B, N, H, 12 or 18):
-        [h_bar_i (standardised p, v, a) ‖] S_i ‖ P_i0, zero at unobserved steps."""
+    def _priority_inputs(self, kinematics: Tensor, standardised: Tensor, valid: Tensor) -> Tensor:
+        """Raw and standardised kinematics (B, N, H, 6) -> eq. 30's LSTM inputs
+        (B, N, H, 12 or 18): [h_bar_i (standardised p, v, a) ‖] S_i ‖ P_i0, zero at
+        unobserved steps."""
         if self.normalizer.legacy_priority:  # statistics fit before priority_scale existed
-            pooled = priority_inputs(
-                self.normalizer.kinematics(kinematics), valid, self.relative_priority
-            )
+            pooled = priority_inputs(standardised, valid, self.relative_priority)
         else:
             raw = priority_inputs(kinematics, valid, self.relative_priority)
             pooled = self.normalizer.priority(raw, self.relative_priority)
         if self.agent_history:
-            pooled = torch.cat([self.normalizer.kinematics(kinematics), pooled], dim=-1)
+            pooled = torch.cat([standardised, pooled], dim=-1)
         return zero_invalid(pooled, valid)
 
     def _streams(
-        self, kinematics: Tensor, safety: Tensor, behaviour: Tensor, valid: Tensor
+        self,
+        kinematics: Tensor,
+        standardised: Tensor,
+        safety: Tensor,
+        behaviour: Tensor,
+        valid: Tensor,
     ) -> list[Tensor]:
         """MLP-embedded [safety, behaviour,] priority streams, each (B, N, H, stream_dim)."""
         streams: list[Tensor] = []
@@ -76,7 +80,7 @@ class CITF(nn.Module):
             if self.behaviour is not None and self.embed_behaviour is not None:
                 o_behaviour = self.behaviour(behaviour, o_safety, valid)
                 streams.append(self.embed_behaviour(o_behaviour))
-        pooled = self._priority_inputs(kinematics, valid)
+        pooled = self._priority_inputs(kinematics, standardised, valid)
         streams.append(self.embed_priority(self.priority(pooled, valid)))
         return streams
 
@@ -109,8 +113,10 @@ class CITF(nn.Module):
         check_inputs(kinematics, safety, behaviour, self.history_steps)
         valid = step_validity(agent_mask, history_mask)
         raw_kin = zero_invalid(kinematics, valid)  # raw metres for the GCN's radius graph
+        std_kin = self.normalizer.kinematics(raw_kin)  # h_bar_i and the target's own track
         streams = self._streams(
             raw_kin,
+            std_kin,
             zero_invalid(self.normalizer.safety(safety), valid),
             zero_invalid(self.normalizer.behaviour(behaviour), valid),
             valid,
@@ -123,8 +129,7 @@ class CITF(nn.Module):
             o_bar = self.pool(tokens, agent_mask)
         else:
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
-        target_history = zero_invalid(self.normalizer.kinematics(kinematics[:, :1]), valid[:, :1])
-        out = self.decoder(o_bar, target_history[:, 0])
+        out = self.decoder(o_bar, zero_invalid(std_kin[:, :1], valid[:, :1])[:, 0])
         if self.prior is None:
             return out
         mu = out.mu_m + self.prior(raw_kin)

@@ -96,8 +96,9 @@ def test_priority_inputs_carry_each_agents_own_history(make_batch) -> None:
     the target's P_i0 is 0 and its speed is visible only as step differences."""
     batch = make_batch(batch=2, agents=3)
     valid = batch.agent_mask[:, :, None] & batch.history_mask
-    with_history = CITF(CITFConfig())._priority_inputs(batch.kinematics, valid)
-    without = CITF(CITFConfig(agent_history=False))._priority_inputs(batch.kinematics, valid)
+    kin = batch.kinematics  # identity statistics: standardised = raw
+    with_history = CITF(CITFConfig())._priority_inputs(kin, kin, valid)
+    without = CITF(CITFConfig(agent_history=False))._priority_inputs(kin, kin, valid)
     assert with_history.shape[-1] == 18 and without.shape[-1] == 12
     torch.testing.assert_close(with_history[..., 6:], without)
     target_now = with_history[:, 0, -1, :6]
