@@ -37,7 +37,6 @@ def build_manifest(
     model: nn.Module,
     training_summary: dict[str, Any] | None = None,
     metrics: dict[str, Any] | None = None,
-    feature_config: FeatureConfig | None = None,
 ) -> dict[str, Any]:
     """The JSON-able description of ``model`` that goes next to ``model.ts``."""
     config = model_config(model)
@@ -50,8 +49,8 @@ def build_manifest(
         "parameter_count": count_parameters(model),
         "feature_schema_version": FEATURE_SCHEMA_VERSION,
         # the features of the training samples (what the service must compute)
-        "feature_config": (
-            feature_config or FeatureConfig.from_record((training_summary or {}).get("features"))
+        "feature_config": FeatureConfig.from_record(
+            (training_summary or {}).get("features")
         ).to_dict(),
         "dt_s": config.dt_s,
         "history_steps": config.history_steps,
