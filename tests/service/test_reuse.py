@@ -41,12 +41,17 @@ def test_between_ticks_answers_equal_a_fresh_forward(model_dir, model) -> None:
     assert _reused(text) == sum(len(reused[i]["objects"]) for i in skipped)
 
 
+def _streamed(client, session_id: str) -> dict:
+    """Stream 3.4 s of snapshots into ``session_id`` (full histories); the last body."""
+    bodies = stream_bodies(session_id, seconds=3.4)
+    for body in bodies:
+        client.post("/v1/predict", json=body)
+    return bodies[-1]
+
+
 def test_a_new_tick_or_other_targets_run_the_model(model_dir, model) -> None:
-    bodies = stream_bodies("s", seconds=3.4)
     with make_client(model_dir, model) as c:
-        for b in bodies:
-            c.post("/v1/predict", json=b)
-        last = bodies[-1]
+        last = _streamed(c, "s")
         later = {**last, "timestamp": last["timestamp"] + 0.05}  # same tick: reused
         assert c.post("/v1/predict", json=later).json()["timing"]["inference_ms"] == 0.0
         fewer = {**later, "timestamp": later["timestamp"] + 0.01, "targets": [0, 1]}
@@ -56,11 +61,8 @@ def test_a_new_tick_or_other_targets_run_the_model(model_dir, model) -> None:
 
 
 def test_a_vehicle_appearing_between_ticks_runs_the_model(model_dir, model) -> None:
-    bodies = stream_bodies("n", seconds=3.4)
     with make_client(model_dir, model) as c:
-        for b in bodies:
-            c.post("/v1/predict", json=b)
-        last = bodies[-1]
+        last = _streamed(c, "n")
         newcomer = {"id": 99, "x": 500.0, "y": 0.0, "vx": 20.0, "vy": 0.0}
         later = {**last, "timestamp": last["timestamp"] + 0.05,
                  "vehicles": [*last["vehicles"], newcomer]}  # fmt: skip

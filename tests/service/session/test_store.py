@@ -20,12 +20,18 @@ def _store(clock: Clock, max_sessions: int = 3) -> SessionStore:
     return SessionStore(max_sessions, ttl_s=10.0, evict_idle_s=2.0, clock=clock)
 
 
-def test_sessions_expire_after_the_ttl_from_their_last_use() -> None:
-    clock = Clock()
+def _filled(clock: Clock) -> SessionStore:
+    """A full store of sessions a, b, c put at t = 0, 1, 2; the clock then reads 3."""
     store = _store(clock)
     for sid in "abc":
         store.put(sid, object())  # type: ignore[arg-type]
         clock.now += 1.0
+    return store
+
+
+def test_sessions_expire_after_the_ttl_from_their_last_use() -> None:
+    clock = Clock()
+    store = _filled(clock)
     store.touch("a")  # used at t = 3: now the most recent
     clock.now = 12.5  # b (t = 1) and c (t = 2) are past the TTL, a (t = 3) is not
     assert store.find("b") is None and store.find("c") is None
@@ -36,10 +42,7 @@ def test_sessions_expire_after_the_ttl_from_their_last_use() -> None:
 
 def test_a_full_store_evicts_the_least_recently_used_idle_session() -> None:
     clock = Clock()
-    store = _store(clock)
-    for sid in "abc":
-        store.put(sid, object())  # type: ignore[arg-type]
-        clock.now += 1.0
+    store = _filled(clock)
     store.touch("a")
     clock.now += 3.0
     store.put("d", object())  # type: ignore[arg-type]
