@@ -29,7 +29,10 @@ def mlp(in_dim: int, out_dim: int) -> nn.Sequential:
 class GatedNorm(nn.Module):
     """LN(MLP(GLU(alpha))), eqs. 14-15: (..., C_in) -> (..., C_out).
 
-    GLU(alpha) = (alpha W1 + b1) * sigmoid(alpha W2 + b2), one Linear producing both halves.
+    GLU(alpha) = (alpha W1 + b1) * sigmoid(alpha W2 + b2); one Linear holds both halves
+    (rows [W1; W2], as ``functional.glu`` splits them), applied as two products: the halves
+    of one (..., 2 C) output are strided, and the element-wise kernels on strided halves
+    took 350 us for 4,608 x 24 values, against ~100 us for the two extra products.
     """
 
     def __init__(self, in_dim: int, out_dim: int) -> None:
@@ -39,7 +42,21 @@ class GatedNorm(nn.Module):
         self.norm = nn.LayerNorm(out_dim)
 
     def forward(self, alpha: Tensor) -> Tensor:
-        return self.norm(self.mlp(functional.glu(self.glu(alpha), dim=-1)))
+        return self._gated(alpha, self.glu.weight, self.glu.bias)
+
+    def after_linear(self, x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
+        """``forward(functional.linear(x, weight, bias))`` with the two products composed
+        into one: the same function (nothing nonlinear between them), one product fewer
+        per token. x (..., C_x), weight (C_in, C_x), bias (C_in)."""
+        w = torch.matmul(self.glu.weight, weight)
+        b = torch.matmul(self.glu.weight, bias) + self.glu.bias
+        return self._gated(x, w, b)
+
+    def _gated(self, x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
+        c = weight.shape[0] // 2
+        value = functional.linear(x, weight[:c], bias[:c])
+        gate = torch.sigmoid(functional.linear(x, weight[c:], bias[c:]))
+        return self.norm(self.mlp(value * gate))
 
 
 class MultiHeadAttention(nn.Module):
@@ -48,6 +65,8 @@ class MultiHeadAttention(nn.Module):
     q_in (S, Tq, Cq), k_in (S, Tk, Ck), v_in (S, Tk, Cv), key_valid (S, Tk) bool
     -> (S, Tq, dim). The concat-then-project output equals the paper's sum of heads
     (alpha = sum_i head_i) when each head carries its block of the output projection.
+    ``heads`` and ``self_heads`` stop before that projection (``out``), for a caller
+    that composes it with the next linear map (:meth:`GatedNorm.after_linear`).
     """
 
     def __init__(self, q_dim: int, k_dim: int, v_dim: int, dim: int, heads: int) -> None:
@@ -65,13 +84,25 @@ class MultiHeadAttention(nn.Module):
         return x.reshape(s, t, self.heads, self.head_dim).transpose(1, 2)
 
     def forward(self, q_in: Tensor, k_in: Tensor, v_in: Tensor, key_valid: Tensor) -> Tensor:
-        return self._attend(self.q(q_in), self.k(k_in), self.v(v_in), key_valid)
+        return self.out(self.heads_of(q_in, k_in, v_in, key_valid))
 
     def self_attention(self, x: Tensor, valid: Tensor) -> Tensor:
         """forward(x, x, x, valid) with the three projections as one matrix product."""
+        return self.out(self.self_heads(x, valid))
+
+    def heads_of(self, q_in: Tensor, k_in: Tensor, v_in: Tensor, key_valid: Tensor) -> Tensor:
+        """forward without the output projection: (S, Tq, dim), the heads side by side."""
+        return self._attend(self.q(q_in), self.k(k_in), self.v(v_in), key_valid)
+
+    def self_heads(self, x: Tensor, valid: Tensor) -> Tensor:
+        """self_attention without the output projection: (S, T, dim)."""
         weight = torch.cat([self.q.weight, self.k.weight, self.v.weight], dim=0)
         bias = torch.cat([self.q.bias, self.k.bias, self.v.bias], dim=0)
-        q, k, v = functional.linear(x, weight, bias).chunk(3, dim=-1)
+        # on 2-D rows: the LSTMs' batch-first outputs are strided (time-major underneath),
+        # and Linear on such a 3-D input ran as a batched product per sequence (~5x slower)
+        s, t, c = x.shape
+        qkv = functional.linear(x.reshape(s * t, c), weight, bias).reshape(s, t, -1)
+        q, k, v = qkv.chunk(3, dim=-1)
         return self._attend(q, k, v, valid)
 
     def _attend(self, q: Tensor, k: Tensor, v: Tensor, key_valid: Tensor) -> Tensor:
@@ -80,7 +111,7 @@ class MultiHeadAttention(nn.Module):
         mixed = functional.scaled_dot_product_attention(
             self._split(q), self._split(k), self._split(v), attn_mask=bias
         )
-        return self.out(mixed.transpose(1, 2).reshape(s, t, -1))
+        return mixed.transpose(1, 2).reshape(s, t, -1)
 
 
 class TokenGroupNorm(nn.Module):

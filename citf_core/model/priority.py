@@ -51,5 +51,6 @@ class PriorityEncoder(nn.Module):
     def forward(self, pooled: Tensor, valid: Tensor) -> Tensor:
         b, n, h, c = pooled.shape
         hidden, _ = self.lstm(pooled.reshape(b * n, h, c))
-        alpha = self.attention.self_attention(hidden, valid.reshape(b * n, h))
-        return self.gate(alpha).reshape(b, n, h, -1)
+        heads = self.attention.self_heads(hidden, valid.reshape(b * n, h))
+        out = self.attention.out  # alpha = out(heads), composed with the GLU's product
+        return self.gate.after_linear(heads, out.weight, out.bias).reshape(b, n, h, -1)

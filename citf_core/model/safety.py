@@ -72,8 +72,9 @@ class SafetyAssessment(nn.Module):
         q = self.pre_q(_per_agent(layers[2]))
         k = self.pre_k(_per_agent(layers[1]))
         v = self.pre_v(_per_agent(layers[0]))
-        alpha = self.attention(q, k, v, valid.reshape(b * n, h))
-        return self.gate(alpha).reshape(b, n, h, -1)
+        heads = self.attention.heads_of(q, k, v, valid.reshape(b * n, h))
+        out = self.attention.out  # alpha = out(heads), composed with the GLU's product
+        return self.gate.after_linear(heads, out.weight, out.bias).reshape(b, n, h, -1)
 
 
 class BehaviourProfiling(nn.Module):
@@ -98,5 +99,6 @@ class BehaviourProfiling(nn.Module):
         )
         steps = steps * valid[..., None].to(steps.dtype)
         hidden, _ = self.lstm(_per_agent(steps))
-        alpha = self.attention.self_attention(hidden, valid.reshape(b * n, h))
-        return self.gate(alpha).reshape(b, n, h, -1)
+        heads = self.attention.self_heads(hidden, valid.reshape(b * n, h))
+        out = self.attention.out  # alpha = out(heads), composed with the GLU's product
+        return self.gate.after_linear(heads, out.weight, out.bias).reshape(b, n, h, -1)

@@ -37,6 +37,43 @@ def test_gated_norm_is_layer_normalised() -> None:
     assert torch.allclose(out.mean(dim=-1), torch.zeros(4, 7), atol=1e-5)
 
 
+def test_gated_norm_is_the_glu_of_eq_14() -> None:
+    """LN(MLP(GLU(alpha))) with GLU's first half the value and its second the gate, as
+    ``functional.glu`` splits one Linear's output (the state dicts rely on that order)."""
+    torch.manual_seed(0)
+    gate = GatedNorm(6, 10)
+    alpha = torch.randn(4, 7, 6)
+    expected = gate.norm(gate.mlp(torch.nn.functional.glu(gate.glu(alpha), dim=-1)))
+    assert torch.allclose(gate(alpha), expected, atol=1e-6)
+
+
+def test_gated_norm_after_linear_equals_linear_then_forward() -> None:
+    torch.manual_seed(0)
+    gate, before = GatedNorm(6, 10), torch.nn.Linear(8, 6)
+    x = torch.randn(4, 7, 8)
+    folded = gate.after_linear(x, before.weight, before.bias)
+    assert torch.allclose(folded, gate(before(x)), atol=1e-5)
+
+
+def test_attention_heads_are_forward_before_the_output_projection() -> None:
+    torch.manual_seed(0)
+    attn = MultiHeadAttention(8, 8, 8, 8, heads=2)
+    x, valid = torch.randn(3, 5, 8), torch.rand(3, 5) > 0.3
+    assert torch.allclose(attn.out(attn.heads_of(x, x, x, valid)), attn(x, x, x, valid))
+    assert torch.allclose(attn.out(attn.self_heads(x, valid)), attn(x, x, x, valid), atol=1e-6)
+
+
+def test_self_attention_of_a_strided_input_equals_the_contiguous_one() -> None:
+    """LSTM outputs are batch-first views of time-major memory: the rows must not mix."""
+    torch.manual_seed(0)
+    attn = MultiHeadAttention(8, 8, 8, 8, heads=2)
+    time_major = torch.randn(5, 3, 8)
+    strided = time_major.transpose(0, 1)  # (3, 5, 8), not contiguous
+    valid = torch.ones(3, 5, dtype=torch.bool)
+    expected = attn.self_attention(strided.contiguous(), valid)
+    assert torch.allclose(attn.self_attention(strided, valid), expected, atol=1e-6)
+
+
 def test_gaussian_params_respect_their_ranges() -> None:
     raw = torch.tensor([[1.0, -2.0, -100.0, 100.0, 100.0], [0.0, 0.0, 0.0, 0.0, -100.0]])
     mu, sigma, rho = gaussian_params(raw)
