@@ -24,7 +24,9 @@ from service.session import (
     TargetInputs,
     target_inputs,
 )
+from service.session.inputs import tick_offset_s, wanted_targets
 from service.session.replay import history_snapshots
+from service.session.session import Reusable, ReuseKey
 from service.session.store import SessionStore
 from service.session.validate import validate_targets
 
@@ -67,10 +69,12 @@ class Predictor:
         if self.worker.full:  # refuse before the session advances, so a retry can succeed
             raise QueueFullError("inference queue is full")
         session, restarted = self._advance(request, snapshot, session_id)
-        inputs = target_inputs(session, snapshot, request.targets)
+        kept = session_id is not None
+        inputs, result, key = self._prepare(session, snapshot, request.targets, kept)
         features_s = time.perf_counter() - started
         self.metrics.feature_seconds.observe(features_s)
-        result = await self._infer(inputs, session if session_id is not None else None)
+        if result is None:  # not reused
+            result = await self._infer(inputs, session, key)
         objects = build_objects(inputs, result, restarted, self.model.mode_names, self.config)
         self.metrics.predictions.inc(inputs.size)
         queue_s = result.queue_s if result else 0.0
@@ -88,6 +92,27 @@ class Predictor:
                 "total_ms": 1e3 * (time.perf_counter() - started),
             },
         }
+
+    def _prepare(
+        self, session: Session, snapshot: Snapshot, requested: list[Any] | None, kept: bool
+    ) -> tuple[TargetInputs, InferenceResult | None, ReuseKey | None]:
+        """The request's model inputs, and for a kept session the key to remember its
+        forward pass by. When the session's grid data did not change since its last pass
+        (a snapshot between two 5 Hz ticks), neither inputs nor outputs are rebuilt: equal
+        inputs give equal outputs, and only their shift to the snapshot's time
+        (``offset_s``) differs, which happens after this."""
+        if not kept:
+            return target_inputs(session, snapshot, requested), None, None
+        wanted = wanted_targets(snapshot, requested)
+        key = (session.generation, session.tick, tuple(wanted))
+        last = session.reusable
+        if last is None or last.key != key:
+            return target_inputs(session, snapshot, wanted), None, key
+        inputs = replace(last.inputs, offset_s=tick_offset_s(session, snapshot))
+        if last.result is None:  # no target was ready, and still none is
+            return inputs, None, None
+        self.metrics.reused.inc(inputs.size)
+        return inputs, replace(last.result, queue_s=0.0, inference_s=0.0, batch_size=0), None
 
     def _advance(
         self, request: PredictRequest, snapshot: Snapshot, session_id: str | None
@@ -118,23 +143,17 @@ class Predictor:
                 ) from exc
         return session
 
-    async def _infer(self, inputs: TargetInputs, session: Session | None) -> InferenceResult | None:
-        """The model's rows for the targets; a session whose grid data did not change since
-        its last forward pass (a snapshot between two 5 Hz ticks) reuses that pass: the
-        inputs are the same, so are the outputs, and only their shift to the snapshot's
-        time (``offset_s``) differs, which happens after this."""
-        if inputs.inputs is None:
-            return None
-        if session is not None:
-            key = (session.generation, inputs.tick, tuple(inputs.ids))
-            if session.reusable is not None and session.reusable[0] == key:
-                self.metrics.reused.inc(inputs.size)
-                return replace(session.reusable[1], queue_s=0.0, inference_s=0.0, batch_size=0)
-        result = await self.worker.submit(inputs.inputs.to_batch())
-        if not all(_within_bounds(a) for a in result.arrays.values()):
-            raise InputError("vehicles", "these inputs are outside what the model can predict")
-        if session is not None:
-            session.reusable = (key, result)
+    async def _infer(
+        self, inputs: TargetInputs, session: Session, key: ReuseKey | None
+    ) -> InferenceResult | None:
+        """The model's rows for the targets; remembered on the session under ``key``."""
+        result = None
+        if inputs.inputs is not None:
+            result = await self.worker.submit(inputs.inputs.to_batch())
+            if not all(_within_bounds(a) for a in result.arrays.values()):
+                raise InputError("vehicles", "these inputs are outside what the model can predict")
+        if key is not None:
+            session.reusable = Reusable(key, inputs, result)
         return result
 
 

@@ -34,18 +34,27 @@ class TargetInputs:
         return len(self.ids)
 
 
+def wanted_targets(snapshot: Snapshot, requested: Sequence[VehicleId] | None) -> list[VehicleId]:
+    """The requested target ids (validated), default every vehicle of the snapshot."""
+    if requested is not None:
+        return validate_targets(requested, snapshot)
+    return [o.vehicle_id for o in snapshot.vehicles]
+
+
+def tick_offset_s(session: Session, snapshot: Snapshot) -> float:
+    """Snapshot time minus the time of the session's latest tick (0 before the first)."""
+    k = session.tick
+    return 0.0 if k is None else max(0.0, snapshot.timestamp_s - k * session.config.sampler.dt_s)
+
+
 def target_inputs(
     session: Session, snapshot: Snapshot, requested: Sequence[VehicleId] | None
 ) -> TargetInputs:
     """Inputs of the requested targets (default: every vehicle of the snapshot) that have a
     fully observed history at the session's tick; the others are pending."""
-    wanted = (
-        validate_targets(requested, snapshot)
-        if requested is not None
-        else [o.vehicle_id for o in snapshot.vehicles]
-    )
-    k, dt = session.tick, session.config.sampler.dt_s
-    offset = 0.0 if k is None else max(0.0, snapshot.timestamp_s - k * dt)
+    wanted = wanted_targets(snapshot, requested)
+    k = session.tick
+    offset = tick_offset_s(session, snapshot)
     scene, interp = _scene(session, k)
     if scene is None or k is None:
         return TargetInputs([], None, np.zeros(0, bool), wanted, k, offset)

@@ -26,9 +26,19 @@ from service.session.validate import validate_snapshot
 
 if TYPE_CHECKING:
     from service.inference import InferenceResult
+    from service.session.inputs import TargetInputs
 
-# (generation, tick, target ids) of a forward pass whose outputs a session may reuse
+# (generation, tick, wanted target ids): equal keys mean equal model inputs
 ReuseKey = tuple[int, int | None, tuple[VehicleId, ...]]
+
+
+@dataclass(frozen=True)
+class Reusable:
+    """A session's last model inputs and forward pass, and the key they were made for."""
+
+    key: ReuseKey
+    inputs: TargetInputs
+    result: InferenceResult | None
 
 
 @dataclass(frozen=True)
@@ -62,7 +72,7 @@ class Session:
         # Bumped whenever grid data may change (a tick written, a track dropped or restarted):
         # equal generations at one tick mean equal model inputs, so a prediction can be reused.
         self.generation = 0
-        self.reusable: tuple[ReuseKey, InferenceResult] | None = None  # see Predictor._infer
+        self.reusable: Reusable | None = None  # see Predictor._prepare
 
     def apply(self, snapshot: Snapshot) -> list[VehicleId]:
         """Advance the session to the snapshot; returns the ids whose track restarted.

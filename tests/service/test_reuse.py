@@ -69,3 +69,42 @@ def test_a_vehicle_appearing_between_ticks_runs_the_model(model_dir, model) -> N
         answer = c.post("/v1/predict", json=later).json()
         assert answer["pending"] == [99]
         assert answer["timing"]["inference_ms"] > 0.0  # conservative: a new track, a new pass
+
+
+def test_between_ticks_the_inputs_are_not_rebuilt(model_dir, model, monkeypatch) -> None:
+    import service.predictor as predictor
+
+    built: list[float] = []
+    original = predictor.target_inputs
+
+    def counting(session, snapshot, requested):  # type: ignore[no-untyped-def]
+        built.append(snapshot.timestamp_s)
+        return original(session, snapshot, requested)
+
+    monkeypatch.setattr(predictor, "target_inputs", counting)
+    with make_client(model_dir, model) as c:
+        last = _streamed(c, "r")
+        built.clear()
+        later = {**last, "timestamp": last["timestamp"] + 0.05}  # same tick
+        answer = c.post("/v1/predict", json=later).json()
+    assert answer["timing"]["inference_ms"] == 0.0
+    assert built == []  # neither the forward pass nor its inputs were made again
+    assert answer["objects"] and not answer["pending"]
+
+
+def test_a_vehicle_left_out_between_ticks_is_not_answered(model_dir, model) -> None:
+    with make_client(model_dir, model) as c:
+        last = _streamed(c, "o")
+        later = {**last, "timestamp": last["timestamp"] + 0.05,
+                 "vehicles": last["vehicles"][1:]}  # fmt: skip
+        answer = c.post("/v1/predict", json=later).json()
+    ids = [o["object_id"] for o in answer["objects"]]
+    assert 0 not in ids and ids == [v["id"] for v in last["vehicles"][1:]]
+
+
+def test_pending_only_sessions_stay_pending_between_ticks(model_dir, model) -> None:
+    with make_client(model_dir, model) as c:
+        first = stream_bodies("p", seconds=0.1)  # two snapshots: no full history yet
+        answers = [c.post("/v1/predict", json=b).json() for b in first]
+    assert all(not a["objects"] for a in answers)
+    assert answers[-1]["pending"] == [v["id"] for v in first[-1]["vehicles"]]
