@@ -29,3 +29,34 @@ def limit_blas_threads(n_threads: int = 1) -> None:
     import scipy.linalg  # noqa: F401  (loads scipy's)
 
     _limiter = threadpool_limits(limits=n_threads, user_api="blas")
+
+
+# glibc mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+
+
+def keep_freed_memory(mmap_threshold_bytes: int = 32 << 20, trim_bytes: int = 256 << 20) -> bool:
+    """Let glibc's malloc keep freed memory for reuse instead of handing it back at once.
+
+    A service request allocates and frees arrays of 0.1-1 MB (a 30-target window is
+    30 x 9 x 16 x 23 doubles, 0.8 MB). By default glibc serves such sizes with fresh
+    ``mmap`` pages or trims them off the heap when freed, so the next request pays a page
+    fault per 4 KiB touched: 475 faults per window build, measured, about half of its
+    time. Blocks below ``mmap_threshold_bytes`` now come from the heap, which is trimmed
+    only when more than ``trim_bytes`` sit free at its top; the process keeps its peak
+    heap (tens of MB for the service). Returns False where the C library has no
+    ``mallopt`` (not glibc): nothing changes there.
+    """
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (AttributeError, OSError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    settings = (
+        (_M_MMAP_THRESHOLD, mmap_threshold_bytes),
+        (_M_TRIM_THRESHOLD, trim_bytes),
+        (_M_TOP_PAD, 16 << 20),
+    )
+    return all(mallopt(param, value) == 1 for param, value in settings)

@@ -18,3 +18,35 @@ def test_limit_applies_to_numpy_and_scipy_blas_even_before_their_import() -> Non
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_keep_freed_memory_stops_the_page_faults_of_repeated_large_arrays() -> None:
+    """Arrays of 0.8 MB (a 30-target window's features) made and freed again and again:
+    by default glibc trims the freed heap top and every round touches fresh pages; with
+    freed memory kept, none. Skipped where malloc is not glibc's."""
+    code = (
+        "import resource, sys, numpy as np\n"
+        "from citf_core.runtime import keep_freed_memory\n"
+        "def faults():\n"
+        "    a = np.empty(1)\n"
+        "    start = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "    for i in range(200):\n"
+        "        parts = [np.full((30, 9, 16, 23), float(i)) for _ in range(4)]\n"
+        "        a = sum(parts) + a.sum()\n"
+        "        del parts\n"
+        "        a = np.empty(1)\n"
+        "    return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - start) / 200\n"
+        "before = faults()\n"
+        "if not keep_freed_memory():\n"
+        "    sys.exit(3)\n"
+        "faults()\n"
+        "after = faults()\n"
+        "print(before, after)\n"
+        "assert before > 50 and after < 1, (before, after)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    if done.returncode == 3:
+        import pytest
+
+        pytest.skip("no glibc mallopt here")
+    assert done.returncode == 0, done.stderr + done.stdout

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from citf_core.sampling.grid import grid_range, resample
+from citf_core.sampling.grid import _interpolate, grid_range, resample
 
 
 def _track(seed: int, hz: float, jitter: float) -> tuple[np.ndarray, np.ndarray]:
@@ -44,3 +44,20 @@ def test_single_observation_on_and_off_the_grid() -> None:
     assert k.tolist() == [2] and vals.tolist() == [[1.0, 2.0]]
     k, _ = resample(np.array([0.5]), np.array([[1.0, 2.0]]), 0.2)
     assert k.size == 0
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_two_sample_path_equals_the_general_one(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    dt = 0.2
+    t0 = float(rng.uniform(-50.0, 500.0))
+    if seed % 4 == 0:  # start on a grid point (within rounding)
+        t0 = round(t0 / dt) * dt
+    span = float(rng.choice([0.04, 0.1, 0.2, 0.4, 1.3]))
+    t1 = t0 + span
+    if seed % 4 == 1:  # end on a grid point
+        t1 = round(t1 / dt) * dt + (dt if round(t1 / dt) * dt <= t0 else 0.0)
+    t, v = np.array([t0, t1]), rng.normal(size=(2, 7)) * 30.0
+    k_after = None if seed % 3 else int(np.floor(t0 / dt))
+    k, vals = resample(t, v, dt, k_after)
+    np.testing.assert_array_equal(vals, _interpolate(t, v, k, dt))  # the many-sample path
