@@ -4,7 +4,9 @@ A 30-vehicle response holds 30 x 9 x 25 path points of six numbers each. Roundin
 building 6,750 Python dicts and letting orjson format their 40,500 floats took 3.9-4.3 ms
 on a quiet machine (16.9 ms on a busy one). This writes the same text
 (``[{"t":0.2,"x":...,"rho":...},...]`` per path) from the (P, F, 6) array in one compiled
-pass, 2.1 ms (4.5 ms), and the response embeds each path as an ``orjson.Fragment``.
+pass, 2.1 ms (4.5 ms); with two digits written per division 1.2 ms (render only, 270
+paths, median of 200, 2026-12-14 03:10 UTC, against 1.9 ms digit by digit in the same
+minute), and the response embeds each path as an ``orjson.Fragment``.
 
 Numbers are written in fixed point with ``DECIMALS`` digits, trailing zeros trimmed (at
 least one kept, so every number reads as a float): the decimal string of n / 10^6 with
@@ -32,8 +34,36 @@ _PREFIXES = tuple(
 _MAX_POINT_BYTES = sum(len(p) for p in _PREFIXES) + 6 * (1 + 13 + 1 + DECIMALS) + 2
 
 
+# "00" .. "99": two digits per division (the digit loops were most of the time)
+_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=np.uint8)
+
+
 @njit(cache=True, nogil=True)
-def _write_number(out: np.ndarray, pos: int, value: float) -> int:
+def _digits(value: int) -> int:
+    """Decimal digits of a non-negative int64 below 10^13 (at least 1)."""
+    width = 1
+    while width < 13 and value >= 10**width:
+        width += 1
+    return width
+
+
+@njit(cache=True, nogil=True)
+def _write_int(out: np.ndarray, end: int, value: int, width: int, pairs: np.ndarray) -> None:
+    """Write ``value`` as exactly ``width`` digits (zero-padded) ending before out[end]."""
+    pos = end
+    for _ in range(width // 2):
+        q = value // 100
+        r = 2 * (value - 100 * q)
+        out[pos - 2] = pairs[r]
+        out[pos - 1] = pairs[r + 1]
+        pos -= 2
+        value = q
+    if width % 2:
+        out[pos - 1] = 48 + value % 10
+
+
+@njit(cache=True, nogil=True)
+def _write_number(out: np.ndarray, pos: int, value: float, pairs: np.ndarray) -> int:
     """Write ``value`` at out[pos:], return the new end (see the module docstring)."""
     n = np.int64(np.rint(value * _SCALE))
     if n < 0:
@@ -41,28 +71,21 @@ def _write_number(out: np.ndarray, pos: int, value: float) -> int:
         pos += 1
         n = -n
     whole, frac = n // _SCALE, n % _SCALE
-    width, rest = 1, whole // 10
-    while rest > 0:
-        width += 1
-        rest //= 10
-    for j in range(width - 1, -1, -1):  # digits from the last, no scratch buffer
-        out[pos + j] = 48 + whole % 10
-        whole //= 10
+    width = _digits(whole)
+    _write_int(out, pos + width, whole, width, pairs)
     pos += width
     out[pos] = 46  # '.'
-    pos += 1
-    kept = DECIMALS
-    while kept > 1 and frac % 10 == 0:
-        frac //= 10
-        kept -= 1
-    for j in range(kept - 1, -1, -1):
-        out[pos + j] = 48 + frac % 10
-        frac //= 10
-    return pos + kept
+    _write_int(out, pos + 1 + DECIMALS, frac, DECIMALS, pairs)
+    end = pos + 1 + DECIMALS
+    while end > pos + 2 and out[end - 1] == 48:  # trailing zeros, one digit kept
+        end -= 1
+    return end
 
 
 @njit(cache=True, nogil=True)
-def _render(table: np.ndarray, prefixes: tuple, out: np.ndarray, ends: np.ndarray) -> None:
+def _render(
+    table: np.ndarray, prefixes: tuple, pairs: np.ndarray, out: np.ndarray, ends: np.ndarray
+) -> None:
     """table (P, F, 6) -> out holds P JSON arrays back to back; ends (P,) their ends."""
     pos = 0
     for p in range(table.shape[0]):
@@ -77,7 +100,7 @@ def _render(table: np.ndarray, prefixes: tuple, out: np.ndarray, ends: np.ndarra
                 for j in range(prefix.shape[0]):
                     out[pos + j] = prefix[j]
                 pos += prefix.shape[0]
-                pos = _write_number(out, pos, table[p, f, c])
+                pos = _write_number(out, pos, table[p, f, c], pairs)
             out[pos] = 125  # '}'
             pos += 1
         out[pos] = 93  # ']'
@@ -97,7 +120,7 @@ def render_paths(table: np.ndarray) -> list[orjson.Fragment]:
         return []
     out = np.empty(paths * (steps * _MAX_POINT_BYTES + 2), dtype=np.uint8)
     ends = np.empty(paths, dtype=np.int64)
-    _render(values, _PREFIXES, out, ends)
+    _render(values, _PREFIXES, _PAIRS, out, ends)
     text = out[: ends[-1]].tobytes()
     starts = [0, *ends[:-1].tolist()]
     return [orjson.Fragment(text[a:b]) for a, b in zip(starts, ends.tolist(), strict=True)]
