@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/model.py [--threads 2] [--agents 9] [--sizes 1 8 32 128]
                                     [--kind citf] [--ablation F] [--repeats 30] [--parts 2]
+                                    [--compare EXPORT_DIR [--samples DIR]]
 
 Each batch is B targets with N agent slots (target + N-1 neighbours, all real) and 16
 history steps, as the service sends it. Latency is the median of ``--repeats`` timed
@@ -12,22 +13,33 @@ peak is measured in the same run, with the same thread count (best of 10 1024^3 
 "TS split" is the scripted model on ``--parts`` row chunks of the batch as parallel
 TorchScript fork tasks (``citf_core.model.parallel``, what the service runs by default);
 the inter-op pool has ``torch.get_num_interop_threads()`` threads.
+
+``--compare DIR`` instead times an exported model (its ``model.ts``, scripted by whatever
+code exported it, e.g. ``git show REV:models/citf-default/model.ts``) against the same
+weights scripted by this checkout's code, interleaved round by round on the same batches:
+an A/B of a code change that the VM's run-to-run drift cannot fake. With ``--samples``
+the batches are the first B test windows of a sample directory: a trained model on the
+synthetic scenes' random features runs into subnormal floats (~30% slower, both sides).
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import json
 import platform
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import torch
 
 from citf_core.model import CITFConfig, build_model, count_parameters, script_model
 from citf_core.model.flops import forward_flops
+from citf_core.model.normalization import Normalization
 from citf_core.model.parallel import row_split
+from citf_core.sampling.shards import load_split
 
 Inputs = tuple[torch.Tensor, ...]
 
@@ -67,6 +79,72 @@ def matmul_peak_gflops(size: int = 1024) -> float:
     return 2 * size**3 / (best * 1e-3) / 1e9
 
 
+def _load_pair(export_dir: Path) -> tuple[torch.jit.ScriptModule, torch.jit.ScriptModule]:
+    """(the export's scripted model, its weights scripted by this checkout's code)."""
+    manifest = json.loads((export_dir / "manifest.json").read_text())
+    reference = torch.jit.load(str(export_dir / "model.ts")).eval()
+    stats = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in manifest["normalization"].items()
+    }
+    current = build_model(manifest["model_kind"], manifest["model_config"], Normalization(**stats))
+    current.load_state_dict(reference.state_dict())
+    return reference, script_model(current.eval())
+
+
+def _interleaved_ms(
+    models: dict[str, Callable[[], object]], repeats: int
+) -> dict[str, list[float]]:
+    """Wall times of each model, one call of each per round, ``repeats`` rounds."""
+    for fn in models.values():
+        median_ms(fn, repeats=1, warmup=5)
+    times: dict[str, list[float]] = {k: [] for k in models}
+    for _ in range(repeats):
+        for name, fn in models.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(1e3 * (time.perf_counter() - start))
+    return times
+
+
+def _batch(b: int, samples: Path | None) -> Inputs:
+    """B synthetic scenes, or the first B test windows of a sample directory."""
+    if samples is None:
+        return scene_inputs(b, 9)
+    batch = load_split(samples, "test").batch(slice(0, b))
+    return batch.kinematics, batch.safety, batch.behaviour, batch.agent_mask, batch.history_mask
+
+
+def compare(
+    export_dir: Path, sizes: list[int], repeats: int, parts: int, samples: Path | None
+) -> None:
+    """Reference export against this code with its weights: medians and the median of the
+    per-round ratio (this code / reference), plain and split."""
+    reference, current = _load_pair(export_dir)
+    source = f"test windows of {samples}" if samples else "synthetic scenes"
+    print(f"A/B: {export_dir}/model.ts against this checkout's code, same weights, "
+          f"{repeats} interleaved rounds, {source}\n")  # fmt: skip
+    print("| targets | max abs diff | ref ms | this ms | ratio | ref split ms "
+          "| this split ms | split ratio |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    pairs = (("ref", "this"), ("ref split", "this split"))
+    with torch.no_grad():
+        for b in sizes:
+            x = _batch(b, samples)
+            outs = zip(reference(*x), current(*x), strict=True)
+            diff = max(float((p - q).abs().max()) for p, q in outs)
+            named = {"ref": reference, "this": current}
+            named.update({f"{k} split": row_split(m, parts) for k, m in list(named.items())})
+            t = _interleaved_ms({k: functools.partial(m, *x) for k, m in named.items()}, repeats)
+            med = {k: statistics.median(v) for k, v in t.items()}
+            ratio = [
+                statistics.median(n / r for r, n in zip(t[a], t[c], strict=True)) for a, c in pairs
+            ]
+            print(
+                f"| {b} | {diff:.1e} | {med['ref']:.2f} | {med['this']:.2f} | {ratio[0]:.3f} "
+                f"| {med['ref split']:.2f} | {med['this split']:.2f} | {ratio[1]:.3f} |"
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=2)
@@ -76,9 +154,14 @@ def main() -> None:
     parser.add_argument("--ablation", default="F", help="paper Model A..F (citf only)")
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--parts", type=int, default=2, help="row chunks for 'TS split'")
+    parser.add_argument("--compare", metavar="EXPORT_DIR", help="A/B against an export")
+    parser.add_argument("--samples", type=Path, help="--compare on these test windows")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
+    if args.compare:
+        compare(Path(args.compare), args.sizes, args.repeats, args.parts, args.samples)
+        return
     config = CITFConfig.ablation(args.ablation).to_dict() if args.kind == "citf" else None
     model = build_model(args.kind, config).eval()
     scripted = script_model(model)
