@@ -22,8 +22,11 @@ def key_bias(key_ok: Tensor, like: Tensor) -> Tensor:
 
 
 def mlp(in_dim: int, out_dim: int) -> nn.Sequential:
-    """phi_MLP: the paper describes it as "a fully connected layer"; Linear + ReLU."""
-    return nn.Sequential(nn.Linear(in_dim, out_dim), nn.ReLU())
+    """phi_MLP: the paper describes it as "a fully connected layer"; Linear + ReLU.
+
+    The ReLU works in place on the Linear's fresh output (nothing else holds it): one
+    pass over memory fewer per token, ~3% of a CITF forward (bench/model.py --compare)."""
+    return nn.Sequential(nn.Linear(in_dim, out_dim), nn.ReLU(inplace=True))
 
 
 class GatedNorm(nn.Module):
