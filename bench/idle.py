@@ -66,7 +66,7 @@ def main() -> None:
     print("| pause ms | plain, sleeping | split 2, sleeping | plain, busy-waiting "
           "| split 2, busy-waiting |")  # fmt: skip
     print("|---:|---:|---:|---:|---:|")
-    with torch.no_grad():
+    with torch.inference_mode():
         for fn in runs.values():
             percentiles_ms(lambda f=fn: f(*x), lambda: None, 10)
         for pause in args.pauses:

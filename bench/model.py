@@ -6,8 +6,8 @@
 
 Each batch is B targets with N agent slots (target + N-1 neighbours, all real) and 16
 history steps, as the service sends it. Latency is the median of ``--repeats`` timed
-forwards after warm-up, under ``torch.no_grad()``. FLOPs come from
-:func:`citf_core.model.flops.forward_flops` (``torch.utils.flop_counter`` plus the
+forwards after warm-up, under ``torch.inference_mode()`` as the service runs them. FLOPs
+come from :func:`citf_core.model.flops.forward_flops` (``torch.utils.flop_counter`` plus the
 analytic count of LSTM/GRU and attention, which it misses). The float32 matrix-product
 peak is measured in the same run, with the same thread count (best of 10 1024^3 products).
 "TS split" is the scripted model on ``--parts`` row chunks of the batch as parallel
@@ -127,7 +127,7 @@ def compare(
           "| this split ms | split ratio |")  # fmt: skip
     print("|---:|---:|---:|---:|---:|---:|---:|---:|")
     pairs = (("ref", "this"), ("ref split", "this split"))
-    with torch.no_grad():
+    with torch.inference_mode():
         for b in sizes:
             x = _batch(b, samples)
             outs = zip(reference(*x), current(*x), strict=True)
@@ -179,7 +179,7 @@ def main() -> None:
         "| TS GFLOP/s | % of peak |"
     )
     print("|---:|---:|---:|---:|---:|---:|---:|---:|")
-    with torch.no_grad():
+    with torch.inference_mode():
         for b in args.sizes:
             inputs = scene_inputs(b, args.agents)
             flops = forward_flops(model, inputs).total
