@@ -1,7 +1,7 @@
 """End-to-end latency of POST /v1/predict against a real ``citf serve`` (uvicorn) process.
 
     .venv/bin/python bench/service.py [--model DIR] [--sessions 1 4 16] [--seconds 6]
-                                      [--parts 1 2]
+                                      [--parts 1 2] [--clients raw httpx]
 
 Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
 a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
@@ -9,6 +9,11 @@ p50/p90/p99 of the client-side latency and of the server's feature and model tim
 the same requests (``timing`` of the response) as a markdown table, once per
 ``CITF_INFERENCE_PARTS`` value (a fresh server each; 1 = each batch in one piece is the
 reference). Responses are parsed with orjson, outside the timed span.
+
+The client runs on the same two cores as the server, so what it costs is taken from the
+server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
+connection per session, ~0.3 ms a request), ``httpx`` the AsyncClient (~3.5 ms of Python
+a request for a 0.65 MB answer); each given client gets its own rows.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 
 import httpx
@@ -43,27 +49,60 @@ def snapshot(session_id: str, t: float) -> dict:
     }  # fmt: skip
 
 
-async def run_session(c: httpx.AsyncClient, sid: str, seconds: float, out: list) -> None:
+Post = Callable[[bytes], Awaitable[bytes]]
+
+
+class RawConnection:
+    """POST /v1/predict over one keep-alive HTTP/1.1 connection (content-length answers)."""
+
+    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.reader, self.writer = reader, writer
+
+    async def post(self, body: bytes) -> bytes:
+        head = b"POST /v1/predict HTTP/1.1\r\nhost: bench\r\ncontent-type: application/json\r\n"
+        self.writer.write(head + b"content-length: %d\r\n\r\n" % len(body) + body)
+        status, *lines = (await self.reader.readuntil(b"\r\n\r\n")).split(b"\r\n")
+        if not status.startswith(b"HTTP/1.1 200"):
+            raise RuntimeError(f"server answered {status!r}")
+        length = next(int(v) for k, _, v in (x.partition(b":") for x in lines)
+                      if k.lower() == b"content-length")  # fmt: skip
+        return await self.reader.readexactly(length)
+
+
+async def run_session(post: Post, sid: str, seconds: float, out: list) -> None:
     start = time.perf_counter()
     n_warm, n_total = round(WARMUP_S * HZ), round((WARMUP_S + seconds) * HZ)
     for f in range(n_total):
         await asyncio.sleep(max(0.0, start + f / HZ - time.perf_counter()))
+        body = orjson.dumps(snapshot(sid, f / HZ))
         sent = time.perf_counter()
-        r = await c.post("/v1/predict", json=snapshot(sid, f / HZ))
+        content = await post(body)
         latency = time.perf_counter() - sent
-        r.raise_for_status()
         if f >= n_warm:
-            timing = orjson.loads(r.content)["timing"]
+            timing = orjson.loads(content)["timing"]
             out.append((1e3 * latency, timing["features_ms"], timing["inference_ms"]))
 
 
-async def measure(url: str, sessions: int, seconds: float) -> np.ndarray:
+async def measure(port: int, sessions: int, seconds: float, client: str) -> np.ndarray:
     out: list = []
+    sids = [f"{client}{sessions}-{i}" for i in range(sessions)]
+    if client == "raw":
+        conns = [RawConnection(*await asyncio.open_connection("127.0.0.1", port)) for _ in sids]
+        pairs = zip(conns, sids, strict=True)
+        await asyncio.gather(*(run_session(c.post, s, seconds, out) for c, s in pairs))
+        for c in conns:
+            c.writer.close()
+        return np.array(out)
     limits = httpx.Limits(max_connections=sessions + 2)
+    url = f"http://127.0.0.1:{port}"
     async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as c:
-        await asyncio.gather(
-            *(run_session(c, f"b{sessions}-{i}", seconds, out) for i in range(sessions))
-        )
+
+        async def post(body: bytes) -> bytes:
+            headers = {"content-type": "application/json"}
+            r = await c.post("/v1/predict", content=body, headers=headers)
+            return r.raise_for_status().content
+
+        await asyncio.gather(*(run_session(post, s, seconds, out) for s in sids))
     return np.array(out)
 
 
@@ -75,6 +114,7 @@ def main() -> None:
     p.add_argument("--sessions", type=int, nargs="+", default=[1, 4, 16])
     p.add_argument("--seconds", type=float, default=6.0)
     p.add_argument("--parts", type=int, nargs="+", default=[1, 2], help="CITF_INFERENCE_PARTS")
+    p.add_argument("--clients", nargs="+", default=["raw", "httpx"], choices=["raw", "httpx"])
     args = p.parse_args()
     model = args.model
     if not (model / "manifest.json").is_file():
@@ -84,32 +124,43 @@ def main() -> None:
             check=True,
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
-    print("| parts | sessions | requests | e2e p50 / p90 / p99 ms | features p50 / p99 ms "
-          "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
-    print("|---|---|---|---|---|---|")
+    print("| client | parts | sessions | requests | e2e p50 / p90 / p99 ms "
+          "| features p50 / p99 ms | model p50 / p99 ms (requests that ran it) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
     for parts in args.parts:
-        bench_server(model, parts, args.sessions, args.seconds)
+        bench_server(model, parts, args.sessions, args.seconds, args.clients)
 
 
-def bench_server(model: Path, parts: int, sessions: list[int], seconds: float) -> None:
-    """One fresh server with CITF_INFERENCE_PARTS=parts; one table row per session count."""
+def bench_server(
+    model: Path, parts: int, sessions: list[int], seconds: float, clients: list[str]
+) -> None:
+    """One fresh server with CITF_INFERENCE_PARTS=parts; a row per client and session count."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = serve(model, port, inference_parts=str(parts))
     try:
-        for n in sessions:
-            r = asyncio.run(measure(f"http://127.0.0.1:{port}", n, seconds))
-            e2e, feat = (np.percentile(r[:, i], [50, 90, 99]) for i in range(2))
-            ran = r[r[:, 2] > 0, 2]  # the requests that ran the model (not reused between ticks)
-            inf = np.percentile(ran, [50, 90, 99]) if len(ran) else np.zeros(3)
-            row = f"| {parts} | {n} | {len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} |"
-            print(
-                f"{row} {feat[0]:.1f} / {feat[2]:.1f} | {inf[0]:.1f} / {inf[2]:.1f} |", flush=True
-            )
+        for client in clients:
+            for n in sessions:
+                print(
+                    f"| {client} | {parts} | {n} | "
+                    + _row(asyncio.run(measure(port, n, seconds, client))),
+                    flush=True,
+                )
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+
+
+def _row(r: np.ndarray) -> str:
+    """requests | e2e p50 / p90 / p99 | features p50 / p99 | model p50 / p99 |"""
+    e2e, feat = (np.percentile(r[:, i], [50, 90, 99]) for i in range(2))
+    ran = r[r[:, 2] > 0, 2]  # the requests that ran the model (not reused between ticks)
+    inf = np.percentile(ran, [50, 90, 99]) if len(ran) else np.zeros(3)
+    return (
+        f"{len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} | "
+        f"{feat[0]:.1f} / {feat[2]:.1f} | {inf[0]:.1f} / {inf[2]:.1f} |"
+    )
 
 
 if __name__ == "__main__":
