@@ -153,7 +153,7 @@ class Predictor:
             if not all(_within_bounds(a) for a in result.arrays.values()):
                 raise InputError("vehicles", "these inputs are outside what the model can predict")
         if key is not None:
-            session.reusable = Reusable(key, inputs, result)
+            session.reusable = Reusable(key, inputs.frames_only(), result)
         return result
 
 

@@ -26,12 +26,12 @@ def build_objects(
     config: SessionConfig,
 ) -> list[dict[str, Any]]:
     """One PredictedObject dict per target, paths in the world frame after the snapshot."""
-    if result is None or inputs.inputs is None:
+    if result is None or not inputs.ids:
         return []
     a, dt = result.arrays, config.sampler.dt_s
     paths = world_paths(
-        a["mu_m"], a["sigma_m"], a["rho"], inputs.inputs.origin_xy_m,
-        inputs.inputs.heading_rad, inputs.offset_s, dt,
+        a["mu_m"], a["sigma_m"], a["rho"], inputs.origin_xy_m, inputs.heading_rad,
+        inputs.offset_s, dt,
     )  # fmt: skip
     b, modes, steps = paths.rho.shape
     t = np.broadcast_to((np.arange(1, steps + 1) * dt)[None, None], paths.rho.shape)

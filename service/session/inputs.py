@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -20,6 +20,8 @@ class TargetInputs:
     ids: the B target ids, rows of ``inputs``. interpolated: (B,) bool, some step of the
     target's history was filled across a gap. tick: the grid index the inputs describe
     (None before the first tick). offset_s: snapshot time minus the tick's time, >= 0.
+    origin_xy_m (B, 2), heading_rad (B,): each target frame's world pose (the paths'
+    way back to the world), kept when the arrays themselves are dropped (``frames_only``).
     """
 
     ids: list[VehicleId]
@@ -28,10 +30,22 @@ class TargetInputs:
     pending: list[VehicleId]
     tick: int | None
     offset_s: float
+    origin_xy_m: np.ndarray
+    heading_rad: np.ndarray
 
     @property
     def size(self) -> int:
         return len(self.ids)
+
+    def frames_only(self) -> TargetInputs:
+        """The same without the model input arrays (~1 MB for 30 targets): what a session
+        keeps to answer again from its last forward pass."""
+        return replace(self, inputs=None)
+
+
+def _none_ready(pending: list[VehicleId], k: int | None, offset_s: float) -> TargetInputs:
+    empty = np.zeros(0, bool)
+    return TargetInputs([], None, empty, pending, k, offset_s, np.zeros((0, 2)), np.zeros(0))
 
 
 def wanted_targets(snapshot: Snapshot, requested: Sequence[VehicleId] | None) -> list[VehicleId]:
@@ -57,17 +71,17 @@ def target_inputs(
     offset = tick_offset_s(session, snapshot)
     scene, interp = _scene(session, k)
     if scene is None or k is None:
-        return TargetInputs([], None, np.zeros(0, bool), wanted, k, offset)
+        return _none_ready(wanted, k, offset)
     row_of = {vid: i for i, vid in enumerate(scene.ids.tolist())}
     full = np.asarray(scene.mask.all(axis=1))
     ready = [vid for vid in wanted if vid in row_of and full[row_of[vid]]]
     ready_set = set(ready)
     pending = [vid for vid in wanted if vid not in ready_set]
     if not ready:
-        return TargetInputs([], None, np.zeros(0, bool), pending, k, offset)
+        return _none_ready(pending, k, offset)
     rows = np.array([row_of[vid] for vid in ready], dtype=np.int64)
-    inputs = build_samples(scene, rows, session.config.sampler)
-    return TargetInputs(ready, inputs, interp[rows], pending, k, offset)
+    x = build_samples(scene, rows, session.config.sampler)
+    return TargetInputs(ready, x, interp[rows], pending, k, offset, x.origin_xy_m, x.heading_rad)
 
 
 def _scene(session: Session, k: int | None) -> tuple[SceneHistory | None, np.ndarray]:

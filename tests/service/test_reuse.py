@@ -108,3 +108,12 @@ def test_pending_only_sessions_stay_pending_between_ticks(model_dir, model) -> N
         answers = [c.post("/v1/predict", json=b).json() for b in first]
     assert all(not a["objects"] for a in answers)
     assert answers[-1]["pending"] == [v["id"] for v in first[-1]["vehicles"]]
+
+
+def test_a_session_keeps_the_frames_not_the_input_arrays(model_dir, model) -> None:
+    with make_client(model_dir, model) as c:
+        _streamed(c, "m")
+        kept = c.app.state.store.find("m").reusable  # type: ignore[attr-defined]
+    assert kept is not None and kept.result is not None
+    assert kept.inputs.inputs is None  # ~1 MB for 30 targets, not needed to answer again
+    assert kept.inputs.origin_xy_m.shape == (len(kept.inputs.ids), 2)
