@@ -125,8 +125,9 @@ def main() -> None:
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
     print("| client | parts | sessions | requests | e2e p50 / p90 / p99 ms "
-          "| features p50 / p99 ms | model p50 / p99 ms (requests that ran it) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|")
+          "| e2e p50 ms at ticks / between | features p50 / p99 ms "
+          "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
     for parts in args.parts:
         bench_server(model, parts, args.sessions, args.seconds, args.clients)
 
@@ -153,12 +154,14 @@ def bench_server(
 
 
 def _row(r: np.ndarray) -> str:
-    """requests | e2e p50 / p90 / p99 | features p50 / p99 | model p50 / p99 |"""
+    """requests | e2e p50 / p90 / p99 | e2e p50 ticks / between | features p50 / p99 |
+    model p50 / p99 |"""
     e2e, feat = (np.percentile(r[:, i], [50, 90, 99]) for i in range(2))
-    ran = r[r[:, 2] > 0, 2]  # the requests that ran the model (not reused between ticks)
-    inf = np.percentile(ran, [50, 90, 99]) if len(ran) else np.zeros(3)
+    ran = r[:, 2] > 0  # the requests that ran the model (the others reused it between ticks)
+    inf = np.percentile(r[ran, 2], [50, 90, 99]) if ran.any() else np.zeros(3)
+    split = [f"{np.median(r[sel, 0]):.1f}" if sel.any() else "-" for sel in (ran, ~ran)]
     return (
-        f"{len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} | "
+        f"{len(r)} | {e2e[0]:.1f} / {e2e[1]:.1f} / {e2e[2]:.1f} | {split[0]} / {split[1]} | "
         f"{feat[0]:.1f} / {feat[2]:.1f} | {inf[0]:.1f} / {inf[2]:.1f} |"
     )
 
