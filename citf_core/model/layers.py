@@ -102,7 +102,8 @@ class MultiHeadAttention(nn.Module):
         weight = torch.cat([self.q.weight, self.k.weight, self.v.weight], dim=0)
         bias = torch.cat([self.q.bias, self.k.bias, self.v.bias], dim=0)
         # on 2-D rows: the LSTMs' batch-first outputs are strided (time-major underneath),
-        # and Linear on such a 3-D input ran as a batched product per sequence (~5x slower)
+        # and Linear on such a 3-D input ran as a batched product per sequence (1-3% of a
+        # forward pass, bench/model.py --compare)
         s, t, c = x.shape
         qkv = functional.linear(x.reshape(s * t, c), weight, bias).reshape(s, t, -1)
         q, k, v = qkv.chunk(3, dim=-1)
