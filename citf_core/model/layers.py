@@ -34,8 +34,9 @@ class GatedNorm(nn.Module):
 
     GLU(alpha) = (alpha W1 + b1) * sigmoid(alpha W2 + b2); one Linear holds both halves
     (rows [W1; W2], as ``functional.glu`` splits them), applied as two products: the halves
-    of one (..., 2 C) output are strided, and the element-wise kernels on strided halves
-    took 350 us for 4,608 x 24 values, against ~100 us for the two extra products.
+    of one (..., 2 C) output are strided, and element-wise kernels on strided halves are
+    slow (4,608 rows, C = 24: one product + ``glu`` 476 us, two products + sigmoid and
+    multiply 316 us).
     """
 
     def __init__(self, in_dim: int, out_dim: int) -> None:
