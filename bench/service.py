@@ -12,8 +12,9 @@ reference). Responses are parsed with orjson, outside the timed span.
 
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
-connection per session, ~0.3 ms a request), ``httpx`` the AsyncClient (~3.5 ms of Python
-a request for a 0.65 MB answer); each given client gets its own rows.
+connection per session), ``httpx`` the AsyncClient; with one session, e2e minus the
+server's own ``total_ms`` was 3.2 ms with ``raw`` and 7.0 ms with ``httpx`` for the
+0.65 MB answers (2026-12-14 02:37 UTC). Each given client gets its own rows.
 """
 
 from __future__ import annotations
