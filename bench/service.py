@@ -13,8 +13,8 @@ reference). Responses are parsed with orjson, outside the timed span.
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
 connection per session), ``httpx`` the AsyncClient; with one session, e2e minus the
-server's own ``total_ms`` was 3.2 ms with ``raw`` and 7.0 ms with ``httpx`` for the
-0.65 MB answers (2026-12-14 02:37 UTC). Each given client gets its own rows.
+server's own ``total_ms`` was 3.2-3.3 ms with ``raw`` and 6.8-7.2 ms with ``httpx`` for
+the 0.65 MB answers (2026-12-14 02:37 UTC). Each given client gets its own rows.
 """
 
 from __future__ import annotations
