@@ -19,10 +19,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import torch
-from model import scene_inputs  # bench/ is on sys.path when run as a script
+from model import bench_inputs  # bench/ is on sys.path when run as a script
 
 from citf_core.model import load_exported
-from citf_core.sampling.shards import load_split
 
 
 def _spin(seconds: float) -> None:
@@ -55,11 +54,7 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(1)
     model = load_exported(args.model)
-    if args.samples is not None:
-        b = load_split(args.samples, "test").batch(slice(0, args.targets))
-        x = (b.kinematics, b.safety, b.behaviour, b.agent_mask, b.history_mask)
-    else:
-        x = scene_inputs(args.targets, 9)
+    x = bench_inputs(args.targets, args.samples)
     runs = {"plain": model.module, "split 2": model.split_rows(2).module}
     print(f"{args.model}, {args.targets} targets, torch.set_num_threads(1), "
           f"{args.repeats} calls per cell, p50 / p90 ms\n")  # fmt: skip

@@ -106,7 +106,7 @@ def _interleaved_ms(
     return times
 
 
-def _batch(b: int, samples: Path | None) -> Inputs:
+def bench_inputs(b: int, samples: Path | None) -> Inputs:
     """B synthetic scenes, or the first B test windows of a sample directory."""
     if samples is None:
         return scene_inputs(b, 9)
@@ -129,7 +129,7 @@ def compare(
     pairs = (("ref", "this"), ("ref split", "this split"))
     with torch.inference_mode():
         for b in sizes:
-            x = _batch(b, samples)
+            x = bench_inputs(b, samples)
             outs = zip(reference(*x), current(*x), strict=True)
             diff = max(float((p - q).abs().max()) for p, q in outs)
             named = {"ref": reference, "this": current}
