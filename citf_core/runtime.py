@@ -1,9 +1,12 @@
-"""Process-wide numeric runtime settings.
+"""Process- and thread-wide numeric runtime settings.
 
-The per-frame feature kernels work on matrices of a few dozen rows: a multi-threaded BLAS
-only adds hand-off cost there, and on a busy machine its spinning threads can make a
-100-vehicle frame 25x slower (measured: 128 ms instead of 4.7 ms with two busy cores).
-Programs that run the features (the CLI, the service, benchmarks) call this once.
+- :func:`limit_blas_threads`: the per-frame feature kernels work on matrices of a few
+  dozen rows: a multi-threaded BLAS only adds hand-off cost there, and on a busy machine
+  its spinning threads can make a 100-vehicle frame 25x slower (measured: 128 ms instead
+  of 4.7 ms with two busy cores). Programs that run the features (the CLI, the service,
+  benchmarks) call it once.
+- :func:`keep_freed_memory`: the service's per-request arrays stop page-faulting.
+- :func:`flush_subnormals`: the service's inference thread, against slow subnormal math.
 """
 
 from __future__ import annotations
@@ -60,3 +63,16 @@ def keep_freed_memory(mmap_threshold_bytes: int = 32 << 20, trim_bytes: int = 25
         (_M_TOP_PAD, 16 << 20),
     )
     return all(mallopt(param, value) == 1 for param, value in settings)
+
+
+def flush_subnormals() -> bool:
+    """Treat subnormal floats as zero in the calling thread (x86 FTZ/DAZ) and in the
+    threads it starts later, which inherit the setting: TorchScript's inter-op pool, when
+    this thread is the first to fork. Inputs far from the training data can drive the
+    trained CITF's LSTMs into subnormal numbers, on which the CPU is slow: random features
+    made a 32-target forward pass 21.9 ms instead of 17.2 (docs/performance.md). Outputs
+    change by less than 1e-37. Returns False where the CPU has no such mode.
+    """
+    import torch
+
+    return bool(torch.set_flush_denormal(True))

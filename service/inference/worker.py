@@ -21,6 +21,7 @@ import torch
 
 from citf_core.batch import INPUT_FIELDS, Batch
 from citf_core.model import ExportedModel
+from citf_core.runtime import flush_subnormals
 
 PREDICTION_FIELDS = ("mu_m", "sigma_m", "rho", "mode_prob", "lateral_prob", "longitudinal_prob")
 
@@ -106,6 +107,7 @@ class InferenceWorker:
 
     def _run(self) -> None:
         torch.set_num_threads(self.torch_threads)
+        flush_subnormals()  # before the first fork: the inter-op threads inherit it
         while True:
             jobs = self._gather()
             if not jobs:

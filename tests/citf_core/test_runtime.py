@@ -1,9 +1,10 @@
-"""limit_blas_threads limits every BLAS the features can reach, whatever was imported."""
+"""Process-wide runtime settings: BLAS threads, kept freed memory, subnormal flushing."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 
 def test_limit_applies_to_numpy_and_scipy_blas_even_before_their_import() -> None:
@@ -50,3 +51,30 @@ def test_keep_freed_memory_stops_the_page_faults_of_repeated_large_arrays() -> N
 
         pytest.skip("no glibc mallopt here")
     assert done.returncode == 0, done.stderr + done.stdout
+
+
+def test_flush_subnormals_holds_in_the_thread_and_in_the_tasks_it_forks(tmp_path: Path) -> None:
+    code = (
+        "import threading, torch\n"
+        "from torch import Tensor\n"
+        "from citf_core.runtime import flush_subnormals\n"
+        "@torch.jit.script\n"
+        "def tiny(x: Tensor) -> Tensor:\n"
+        "    return x * 1e-30\n"
+        "@torch.jit.script\n"
+        "def forked(x: Tensor) -> Tensor:\n"
+        "    return torch.jit.wait(torch.jit.fork(tiny, x))\n"
+        "x = torch.tensor([1e-10])\n"
+        "out = {}\n"
+        "def run():\n"
+        "    out['set'] = flush_subnormals()\n"
+        "    out['own'], out['forked'] = float(tiny(x)), float(forked(x))\n"
+        "t = threading.Thread(target=run)\n"
+        "t.start(); t.join()\n"
+        "assert float(tiny(x)) > 0, 'the main thread keeps subnormals'\n"
+        "assert out == {'set': True, 'own': 0.0, 'forked': 0.0}, out\n"
+    )
+    script = tmp_path / "subnormals.py"  # TorchScript reads the functions' source file
+    script.write_text(code)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

@@ -46,3 +46,24 @@ def test_a_failure_after_the_forward_pass_fails_the_job_not_the_thread(model) ->
         assert worker.alive and calls == [2, 3]
     finally:
         worker.stop()
+
+
+def test_the_inference_thread_flushes_subnormals_before_it_runs_the_model(
+    model, monkeypatch
+) -> None:
+    import threading
+
+    import service.inference.worker as worker_module
+
+    threads: list[str] = []
+    monkeypatch.setattr(
+        worker_module, "flush_subnormals", lambda: threads.append(threading.current_thread().name)
+    )
+    worker = InferenceWorker(model, 8, 0.0, 4, 1)
+    worker.start()
+    try:
+        result = asyncio.run(asyncio.wait_for(worker.submit(_batch()), 30))
+        assert result.arrays["mu_m"].shape[0] == 2
+    finally:
+        worker.stop()
+    assert threads == ["citf-inference"]
