@@ -141,15 +141,11 @@ class InferenceWorker:
         return jobs
 
     def _execute(self, jobs: list[_Job]) -> None:
+        """One forward pass for the jobs; any exception fails them all (see _run)."""
         started = time.perf_counter()
-        try:
-            batch = _concat([j.batch for j in jobs])
-            pred = self.model.predict(batch)
-            arrays = {name: getattr(pred, name).numpy() for name in PREDICTION_FIELDS}
-        except Exception as exc:  # the model failing must fail the requests, not the thread
-            for job in jobs:
-                _fail(job, exc)
-            return
+        batch = _concat([j.batch for j in jobs])
+        pred = self.model.predict(batch)
+        arrays = {name: getattr(pred, name).numpy() for name in PREDICTION_FIELDS}
         inference_s = time.perf_counter() - started
         if self.observe is not None:
             self.observe(batch.size, inference_s)
@@ -157,13 +153,12 @@ class InferenceWorker:
         for job in jobs:
             rows = slice(start, start + job.batch.size)
             start += job.batch.size
-            result = InferenceResult(
-                {k: v[rows] for k, v in arrays.items()},
-                started - job.enqueued_s,
-                inference_s,
-                batch.size,
-            )
-            job.loop.call_soon_threadsafe(_set_result, job.future, result)
+            # a copy when the batch is shared: a session keeps its rows for reuse, and a
+            # view would keep every other job's rows alive with them
+            own = {k: v[rows].copy() if len(jobs) > 1 else v for k, v in arrays.items()}
+            result = InferenceResult(own, started - job.enqueued_s, inference_s, batch.size)
+            with contextlib.suppress(RuntimeError):  # that request's loop is gone; go on
+                job.loop.call_soon_threadsafe(_set_result, job.future, result)
 
 
 def _concat(batches: list[Batch]) -> Batch:
