@@ -22,13 +22,13 @@ from service.session import (
     SessionConfig,
     Snapshot,
     TargetInputs,
+    VehicleId,
     target_inputs,
 )
 from service.session.inputs import tick_offset_s, wanted_targets
 from service.session.replay import history_snapshots
-from service.session.session import Reusable, ReuseKey
+from service.session.session import Reusable, ReuseKey, SessionStep
 from service.session.store import SessionStore
-from service.session.validate import validate_targets
 
 
 @dataclass(frozen=True)
@@ -64,17 +64,19 @@ class Predictor:
         """Advance the session (or a throwaway one) and predict the ready targets."""
         started = time.perf_counter()
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
-        if request.targets is not None:
-            validate_targets(request.targets, snapshot)  # before anything is mutated
-        if self.worker.full:  # refuse before the session advances, so a retry can succeed
-            raise QueueFullError("inference queue is full")
-        session, restarted = self._advance(request, snapshot, session_id)
-        kept = session_id is not None
-        inputs, result, key = self._prepare(session, snapshot, request.targets, kept)
-        features_s = time.perf_counter() - started
-        self.metrics.feature_seconds.observe(features_s)
-        if result is None:  # not reused
+        wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
+        session, restarted = self._advance(request, snapshot, session_id, wanted)
+        key = _reuse_key(session, wanted) if session_id is not None else None
+        hit = session.reusable if key is not None else None
+        if hit is not None and hit.key == key:
+            inputs = replace(hit.inputs, offset_s=tick_offset_s(session, snapshot))
+            features_s = time.perf_counter() - started
+            result = self._reused(hit)
+        else:
+            inputs = target_inputs(session, snapshot, wanted)
+            features_s = time.perf_counter() - started
             result = await self._infer(inputs, session, key)
+        self.metrics.feature_seconds.observe(features_s)
         objects = build_objects(inputs, result, restarted, self.model.mode_names, self.config)
         self.metrics.predictions.inc(inputs.size)
         queue_s = result.queue_s if result else 0.0
@@ -93,35 +95,36 @@ class Predictor:
             },
         }
 
-    def _prepare(
-        self, session: Session, snapshot: Snapshot, requested: list[Any] | None, kept: bool
-    ) -> tuple[TargetInputs, InferenceResult | None, ReuseKey | None]:
-        """The request's model inputs, and for a kept session the key to remember its
-        forward pass by. When the session's grid data did not change since its last pass
-        (a snapshot between two 5 Hz ticks), neither inputs nor outputs are rebuilt: equal
-        inputs give equal outputs, and only their shift to the snapshot's time
-        (``offset_s``) differs, which happens after this."""
-        if not kept:
-            return target_inputs(session, snapshot, requested), None, None
-        wanted = wanted_targets(snapshot, requested)
-        key = (session.generation, session.tick, tuple(wanted))
-        last = session.reusable
-        if last is None or last.key != key:
-            return target_inputs(session, snapshot, wanted), None, key
-        inputs = replace(last.inputs, offset_s=tick_offset_s(session, snapshot))
-        if last.result is None:  # no target was ready, and still none is
-            return inputs, None, None
-        self.metrics.reused.inc(inputs.size)
-        return inputs, replace(last.result, queue_s=0.0, inference_s=0.0, batch_size=0), None
+    def _reused(self, hit: Reusable) -> InferenceResult | None:
+        """A snapshot between two 5 Hz ticks, for the same targets: the session's grid data,
+        hence the model's inputs and outputs, are those of its last forward pass, and only
+        the paths' shift to the snapshot's time (``offset_s``) differs, which comes after
+        this. None when no target was ready then (nor is now)."""
+        if hit.result is None:
+            return None
+        self.metrics.reused.inc(len(hit.inputs.ids))
+        return replace(hit.result, queue_s=0.0, inference_s=0.0, batch_size=0)
 
     def _advance(
-        self, request: PredictRequest, snapshot: Snapshot, session_id: str | None
+        self,
+        request: PredictRequest,
+        snapshot: Snapshot,
+        session_id: str | None,
+        wanted: list[VehicleId],
     ) -> tuple[Session, set[object]]:
+        """The session after the snapshot. A full inference queue is refused (503) before
+        anything changes, so that the retry can succeed, unless the answer needs no new
+        forward pass (a kept session between two ticks, for the same targets)."""
         existing = self.store.find(session_id) if session_id is not None else None
         if existing is not None:
-            restarted = existing.apply(snapshot)
+            step = existing.plan(snapshot)
+            if self.worker.full and _needs_pass(existing, step, wanted):
+                raise QueueFullError("inference queue is full")
+            restarted = existing.commit(step)
             self.store.touch(session_id or "")
             return existing, set(restarted)
+        if self.worker.full:
+            raise QueueFullError("inference queue is full")
         session = self._from_history(request, snapshot)
         restarted = session.apply(snapshot)
         if session_id is not None:
@@ -146,15 +149,27 @@ class Predictor:
     async def _infer(
         self, inputs: TargetInputs, session: Session, key: ReuseKey | None
     ) -> InferenceResult | None:
-        """The model's rows for the targets; remembered on the session under ``key``."""
+        """The model's rows for the targets; remembered on the session under ``key`` unless
+        a later snapshot moved the session on during the pass."""
         result = None
         if inputs.inputs is not None:
             result = await self.worker.submit(inputs.inputs.to_batch())
             if not all(_within_bounds(a) for a in result.arrays.values()):
                 raise InputError("vehicles", "these inputs are outside what the model can predict")
-        if key is not None:
+        if key is not None and key == _reuse_key(session, list(key[2])):
             session.reusable = Reusable(key, inputs.frames_only(), result)
         return result
+
+
+def _reuse_key(session: Session, wanted: list[VehicleId]) -> ReuseKey:
+    """Equal keys mean equal model inputs: same grid data, tick and targets."""
+    return (session.generation, session.tick, tuple(wanted))
+
+
+def _needs_pass(session: Session, step: SessionStep, wanted: list[VehicleId]) -> bool:
+    """Whether answering after ``step`` takes a forward pass (not a reuse of the last)."""
+    last = session.reusable
+    return step.changes_grid or last is None or last.key != _reuse_key(session, wanted)
 
 
 # Model outputs beyond this (metres in the target frame, or unitless) are not predictions;

@@ -62,11 +62,12 @@ def tick_offset_s(session: Session, snapshot: Snapshot) -> float:
 
 
 def target_inputs(
-    session: Session, snapshot: Snapshot, requested: Sequence[VehicleId] | None
+    session: Session, snapshot: Snapshot, wanted: Sequence[VehicleId] | None
 ) -> TargetInputs:
-    """Inputs of the requested targets (default: every vehicle of the snapshot) that have a
-    fully observed history at the session's tick; the others are pending."""
-    wanted = wanted_targets(snapshot, requested)
+    """Inputs of the wanted targets (ids from :func:`wanted_targets`; None: every vehicle
+    of the snapshot) that have a fully observed history at the session's tick; the others
+    are pending."""
+    wanted = list(wanted) if wanted is not None else wanted_targets(snapshot, None)
     k = session.tick
     offset = tick_offset_s(session, snapshot)
     scene, interp = _scene(session, k)

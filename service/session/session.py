@@ -34,11 +34,35 @@ ReuseKey = tuple[int, int | None, tuple[VehicleId, ...]]
 
 @dataclass(frozen=True)
 class Reusable:
-    """A session's last model inputs and forward pass, and the key they were made for."""
+    """A session's last forward pass with the targets, flags and frames it was made for
+    (``inputs`` without the model input arrays), and the key they were made for."""
 
     key: ReuseKey
     inputs: TargetInputs
     result: InferenceResult | None
+
+
+@dataclass(frozen=True)
+class SessionStep:
+    """One accepted snapshot's effect on a session, made by :meth:`Session.plan`.
+
+    plans: one per vehicle of the snapshot; features: the feature state after its ticks
+    (the session's own when it steps none); rows: (id, k) -> (23,) feature rows; stale:
+    tracks to drop; restarted: ids whose existing track starts over.
+    """
+
+    t_s: float
+    plans: list[TrackPlan]
+    features: IncrementalFeatures
+    rows: dict[tuple[VehicleId, int], np.ndarray]
+    stale: list[VehicleId]
+    restarted: list[VehicleId]
+
+    @property
+    def changes_grid(self) -> bool:
+        """Whether grid data may change (a tick written, a track dropped or restarted):
+        then the session's generation moves and no earlier forward pass can be reused."""
+        return bool(self.stale) or any(len(p.ticks) or p.restart for p in self.plans)
 
 
 @dataclass(frozen=True)
@@ -80,6 +104,11 @@ class Session:
         Raises InputError (StaleTimestampError for a timestamp not after the last one)
         and leaves the session unchanged.
         """
+        return self.commit(self.plan(snapshot))
+
+    def plan(self, snapshot: Snapshot) -> SessionStep:
+        """What the snapshot would do, computed without changing the session (InputError,
+        StaleTimestampError as :meth:`apply`); :meth:`commit` carries it out."""
         validate_snapshot(snapshot, self.config.max_vehicles)
         t = snapshot.timestamp_s
         if self.last_t_s is not None and t <= self.last_t_s:
@@ -88,9 +117,22 @@ class Session:
             )
         plans = [self._plan(obs, t) for obs in snapshot.vehicles]
         features, rows = self._step_features(plans)
+        seen = {p.vehicle_id for p in plans}
+        stale = [
+            vid
+            for vid, tr in self.tracks.items()
+            if vid not in seen
+            and tr.last_t_s is not None
+            and t - tr.last_t_s > self.config.drop_after_s
+        ]
         restarted = [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
-        self._commit(plans, features, rows, t)
-        return restarted
+        return SessionStep(t, plans, features, rows, stale, restarted)
+
+    def commit(self, step: SessionStep) -> list[VehicleId]:
+        """Carry out a step :meth:`plan` made on this session as it still is; returns the
+        ids whose track restarted."""
+        self._commit(step)
+        return step.restarted
 
     def _plan(self, obs: Observation, t_s: float) -> TrackPlan:
         sampler = self.config.sampler
@@ -134,33 +176,23 @@ class Session:
             rows.update({(vid, k): row for vid, row in zip(ids, out, strict=True)})
         return features, rows
 
-    def _commit(
-        self,
-        plans: list[TrackPlan],
-        features: IncrementalFeatures,
-        rows: dict[tuple[VehicleId, int], np.ndarray],
-        t_s: float,
-    ) -> None:
-        for p in plans:
-            _write_track(p, rows, self.tick)
+    def _commit(self, step: SessionStep) -> None:
+        t_s = step.t_s
+        for p in step.plans:
+            _write_track(p, step.rows, self.tick)
             p.track.commit_observation(
                 t_s, p.values_now, p.heading_raw, p.heading_correction, p.velocity_known
             )
             self.tracks[p.vehicle_id] = p.track
-        self.features = features
+        self.features = step.features
         self.last_t_s = t_s
         now = math.floor(t_s / self.config.sampler.dt_s + EDGE_TOL)
         self.tick = now if self.tick is None else max(self.tick, now)
         self.snapshots += 1
-        stale = [
-            vid
-            for vid, tr in self.tracks.items()
-            if tr.last_t_s is not None and t_s - tr.last_t_s > self.config.drop_after_s
-        ]
-        for vid in stale:
+        for vid in step.stale:
             del self.tracks[vid]
-        self.features.forget(stale)
-        if stale or any(len(p.ticks) or p.restart for p in plans):
+        self.features.forget(step.stale)
+        if step.changes_grid:
             self.generation += 1  # conservative: a restart or a new vehicle counts too
 
 

@@ -73,10 +73,7 @@ def _check_numbers(obs: Observation, where: str) -> None:
 def validate_targets(targets: Sequence[VehicleId], snapshot: Snapshot) -> list[VehicleId]:
     """Requested target ids, deduplicated in order; each must be a vehicle of the snapshot."""
     known = {obs.vehicle_id for obs in snapshot.vehicles}
-    out: list[VehicleId] = []
     for i, vid in enumerate(targets):
         if vid not in known:
             raise InputError(f"targets[{i}]", f"id {vid!r} is not among this snapshot's vehicles")
-        if vid not in out:
-            out.append(vid)
-    return out
+    return list(dict.fromkeys(targets))

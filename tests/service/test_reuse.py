@@ -102,12 +102,23 @@ def test_a_vehicle_left_out_between_ticks_is_not_answered(model_dir, model) -> N
     assert 0 not in ids and ids == [v["id"] for v in last["vehicles"][1:]]
 
 
-def test_pending_only_sessions_stay_pending_between_ticks(model_dir, model) -> None:
+def test_pending_only_sessions_stay_pending_between_ticks(model_dir, model, monkeypatch) -> None:
+    import service.predictor as predictor
+
+    built: list[float] = []
+    original = predictor.target_inputs
+
+    def counting(session, snapshot, wanted):  # type: ignore[no-untyped-def]
+        built.append(snapshot.timestamp_s)
+        return original(session, snapshot, wanted)
+
+    monkeypatch.setattr(predictor, "target_inputs", counting)
     with make_client(model_dir, model) as c:
         first = stream_bodies("p", seconds=0.1)  # two snapshots: no full history yet
         answers = [c.post("/v1/predict", json=b).json() for b in first]
     assert all(not a["objects"] for a in answers)
     assert answers[-1]["pending"] == [v["id"] for v in first[-1]["vehicles"]]
+    assert built == [0.0]  # the 0.1 s snapshot (same tick) reused the empty answer
 
 
 def test_a_session_keeps_the_frames_not_the_input_arrays(model_dir, model) -> None:
