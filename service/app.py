@@ -16,7 +16,7 @@ from fastapi.responses import JSONResponse
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
-from citf_core.runtime import keep_freed_memory, limit_blas_threads
+from citf_core.runtime import limit_blas_threads
 from service.api import routes, stream
 from service.api.errors import error_body, on_input_error, on_validation_error
 from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
@@ -40,7 +40,6 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         limit_blas_threads(1)
-        keep_freed_memory()  # requests reuse their freed arrays' pages (docs/performance.md)
         compile_kernels()  # the feature loops: seconds on a cold cache, not on a request
         compile_renderer()  # the path-to-JSON loop, likewise
         torch.set_num_threads(settings.torch_threads)

@@ -21,6 +21,9 @@ import numpy as np
 import orjson
 from numba import njit
 
+# 1e-6 (m, s, or unitless rho): far below any prediction's sigma, and ~10 digits instead
+# of a float's 17, so a 30-vehicle response is ~0.65 MB instead of ~1 MB (and t reads 0.6,
+# not 0.6000000000000001)
 DECIMALS = 6
 POINT_KEYS = ("t", "x", "y", "sigma_x", "sigma_y", "rho")
 _SCALE = 10**DECIMALS
@@ -113,6 +116,8 @@ def render_paths(table: np.ndarray) -> list[orjson.Fragment]:
     values = np.ascontiguousarray(table, dtype=np.float64)
     if values.ndim != 3 or values.shape[2] != len(POINT_KEYS):
         raise ValueError(f"expected a (P, F, {len(POINT_KEYS)}) table, got {values.shape}")
+    # a backstop: the predictor already refuses model outputs beyond 1e9 (422), and the
+    # schema bounds world coordinates; a value past this would overflow the int64 digits
     if not np.isfinite(values).all() or (np.abs(values) >= _LIMIT).any():
         raise ValueError("path values must be finite and below 1e12 in magnitude")
     paths, steps = values.shape[0], values.shape[1]

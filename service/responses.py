@@ -12,11 +12,6 @@ from service.inference import InferenceResult, world_paths
 from service.path_json import render_paths
 from service.session import SessionConfig, TargetInputs
 
-# Path numbers are written to 1e-6 (m, s, or unitless rho; service.path_json.DECIMALS):
-# far below any prediction's sigma, and ~10 digits instead of a float's 17, so a
-# 30-vehicle response is ~0.65 MB instead of ~1 MB (and t reads 0.6, not
-# 0.6000000000000001).
-
 
 def build_objects(
     inputs: TargetInputs,

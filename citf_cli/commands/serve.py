@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from citf_core.model import load_exported
+    from citf_core.runtime import keep_freed_memory
     from service.app import create_app
 
     settings = load_settings(args)
@@ -53,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CliError(f"cannot serve model {settings.model_path}: {exc}") from exc
     app = create_app(settings, model)
-    # Everything loaded so far (torch, the model, FastAPI) lives as long as the process:
-    # freezing it keeps the full (gen 2) collections that ~40k response objects per request
-    # trigger from walking it. Here, not in create_app: it is a process-wide act.
+    # Process-wide acts belong to the process, not to create_app (tests build many apps):
+    # malloc keeps freed memory, so a request's 0.1-1 MB arrays stop page-faulting
+    # (docs/performance.md); what is loaded so far (torch, the model, FastAPI) lives as
+    # long as the process, and freezing it keeps full (gen 2) collections from walking it.
+    keep_freed_memory()
     gc.freeze()
     uvicorn.run(
         app,

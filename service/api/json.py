@@ -1,5 +1,5 @@
-"""JSON for responses: orjson (responses hold ~40k floats, and their path points arrive
-as pre-rendered ``orjson.Fragment`` text that only orjson can embed)."""
+"""JSON for responses: orjson, the one writer (the path points arrive as pre-rendered
+``orjson.Fragment`` text, which only orjson can embed)."""
 
 from __future__ import annotations
 
