@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import json
 import platform
 import statistics
 import time
@@ -35,7 +34,13 @@ from pathlib import Path
 
 import torch
 
-from citf_core.model import CITFConfig, build_model, count_parameters, script_model
+from citf_core.model import (
+    CITFConfig,
+    build_model,
+    count_parameters,
+    load_exported,
+    script_model,
+)
 from citf_core.model.flops import forward_flops
 from citf_core.model.normalization import Normalization
 from citf_core.model.parallel import row_split
@@ -81,14 +86,13 @@ def matmul_peak_gflops(size: int = 1024) -> float:
 
 def _load_pair(export_dir: Path) -> tuple[torch.jit.ScriptModule, torch.jit.ScriptModule]:
     """(the export's scripted model, its weights scripted by this checkout's code)."""
-    manifest = json.loads((export_dir / "manifest.json").read_text())
-    reference = torch.jit.load(str(export_dir / "model.ts")).eval()
-    stats = {
-        k: tuple(v) if isinstance(v, list) else v for k, v in manifest["normalization"].items()
-    }
-    current = build_model(manifest["model_kind"], manifest["model_config"], Normalization(**stats))
-    current.load_state_dict(reference.state_dict())
-    return reference, script_model(current.eval())
+    exported = load_exported(export_dir)
+    m = exported.manifest
+    stats = m.get("normalization")
+    norm = None if stats is None else Normalization.from_dict(stats)
+    current = build_model(m["model_kind"], m["model_config"], norm)
+    current.load_state_dict(exported.module.state_dict())
+    return exported.module, script_model(current.eval())
 
 
 def _interleaved_ms(
