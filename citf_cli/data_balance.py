@@ -23,7 +23,12 @@ def add_val_groups(sub: Any) -> None:
         ),
     )
     p.add_argument("samples", type=Path, metavar="SAMPLES", help="folder of citf data samples")
-    p.add_argument("--group-regex", required=True, help="recording group = first capture group")
+    p.add_argument(
+        "--group-regex",
+        required=True,
+        help="recording group: the first capture group (the whole match without one), "
+        "as for citf data samples",
+    )
     p.add_argument("--exclude", default="", help="comma-separated groups never chosen (test)")
     p.add_argument("--min-share", type=float, default=0.15, help="least share of windows")
     p.add_argument("--max-share", type=float, default=0.25, help="largest share of windows")

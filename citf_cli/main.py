@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from citf_cli import commands
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,8 +40,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         code = args.handler(args)
-    except CliError as exc:
-        print(f"citf {args.command}: error: {exc}", file=sys.stderr)
+    except CliError as exc:  # one line whatever the message holds (paths, nested errors)
+        print(f"citf {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"citf {args.command}: interrupted", file=sys.stderr)

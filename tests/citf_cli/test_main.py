@@ -29,3 +29,12 @@ def test_help_explains_the_command(command: str, capsys: pytest.CaptureFixture[s
 def test_no_command_is_a_usage_error() -> None:
     proc = subprocess.run([sys.executable, "-m", "citf_cli"], capture_output=True, text=True)
     assert proc.returncode == 2 and "usage" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_message_across_lines_is_printed_on_one(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "two\nlines.pt"  # the message quotes the path
+    assert main(["export", str(missing), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("citf export: error: "), err
