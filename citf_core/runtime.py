@@ -5,7 +5,8 @@
   its spinning threads can make a 100-vehicle frame 25x slower (measured: 128 ms instead
   of 4.7 ms with two busy cores). Programs that run the features (the CLI, the service,
   benchmarks) call it once.
-- :func:`keep_freed_memory`: the service's per-request arrays stop page-faulting.
+- :func:`keep_freed_memory`: the service's per-request arrays stop page-faulting
+  (``citf serve``).
 - :func:`flush_subnormals`: the service's inference thread, against slow subnormal math.
 """
 
@@ -34,21 +35,26 @@ def limit_blas_threads(n_threads: int = 1) -> None:
     _limiter = threadpool_limits(limits=n_threads, user_api="blas")
 
 
-# glibc mallopt parameters (malloc.h)
+# glibc mallopt parameters (malloc.h) and the values keep_freed_memory sets
 _M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+_MALLOC_SETTINGS = (
+    (_M_MMAP_THRESHOLD, 32 << 20),  # below 32 MB (glibc's largest) from the heap
+    (_M_TRIM_THRESHOLD, 256 << 20),  # trim the heap only past 256 MB free at its top
+    (_M_TOP_PAD, 16 << 20),  # and grow it in 16 MB steps
+)
 
 
-def keep_freed_memory(mmap_threshold_bytes: int = 32 << 20, trim_bytes: int = 256 << 20) -> bool:
+def keep_freed_memory() -> bool:
     """Let glibc's malloc keep freed memory for reuse instead of handing it back at once.
 
     A service request allocates and frees arrays of 0.1-1 MB (a 30-target window is
     30 x 9 x 16 x 23 doubles, 0.8 MB). By default glibc serves such sizes with fresh
     ``mmap`` pages or trims them off the heap when freed, so the next request pays a page
     fault per 4 KiB touched: 475 faults per window build, measured, about half of its
-    time. Blocks below ``mmap_threshold_bytes`` now come from the heap, which is trimmed
-    only when more than ``trim_bytes`` sit free at its top; the process keeps its peak
-    heap (tens of MB for the service). Returns False where the C library has no
-    ``mallopt`` (not glibc): nothing changes there.
+    time. Blocks below 32 MB now come from the heap, which is trimmed only when more than
+    256 MB sit free at its top; the process keeps its peak heap (+23-34 MB resident for
+    the service, docs/performance.md). Returns False where the C library has no
+    ``mallopt`` (not glibc), or refused a setting.
     """
     import ctypes
 
@@ -57,12 +63,8 @@ def keep_freed_memory(mmap_threshold_bytes: int = 32 << 20, trim_bytes: int = 25
     except (AttributeError, OSError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    settings = (
-        (_M_MMAP_THRESHOLD, mmap_threshold_bytes),
-        (_M_TRIM_THRESHOLD, trim_bytes),
-        (_M_TOP_PAD, 16 << 20),
-    )
-    return all(mallopt(param, value) == 1 for param, value in settings)
+    accepted = [mallopt(param, value) == 1 for param, value in _MALLOC_SETTINGS]  # each one
+    return all(accepted)
 
 
 def flush_subnormals() -> bool:
@@ -70,8 +72,9 @@ def flush_subnormals() -> bool:
     threads it starts later, which inherit the setting: TorchScript's inter-op pool, when
     this thread is the first to fork. Inputs far from the training data can drive the
     trained CITF's LSTMs into subnormal numbers, on which the CPU is slow: random features
-    made a 32-target forward pass 21.9 ms instead of 17.2 (docs/performance.md). Outputs
-    change by less than 1e-37. Returns False where the CPU has no such mode.
+    made a 32-target forward pass 21.9 ms instead of 17.2 (docs/performance.md). Only
+    numbers below float32's smallest normal (1.2e-38) become 0. Returns False where the
+    CPU has no such mode.
     """
     import torch
 
