@@ -37,9 +37,15 @@ class LoadedModel:
     features: FeatureConfig
 
 
-def _configs(summary: dict[str, Any] | None) -> tuple[SamplerConfig, FeatureConfig]:
+def _configs(summary: dict[str, Any] | None, model: Any) -> tuple[SamplerConfig, FeatureConfig]:
+    """The training samples' configurations from a checkpoint's summary (defaults on the
+    model's grid when it records none)."""
+    from citf_core.model.registry import model_config
+
     summary = summary or {}
-    sampler = SamplerConfig(**summary["sampler"]) if "sampler" in summary else SamplerConfig()
+    config = model_config(model)
+    grid = (config.dt_s, config.history_steps, config.future_steps)
+    sampler = SamplerConfig.from_record(summary.get("sampler"), *grid)
     return sampler, FeatureConfig.from_record(summary.get("features"))
 
 
@@ -56,7 +62,7 @@ def load_any_model(spec: str) -> LoadedModel:
         exported = load_exported(path)
         return LoadedModel(exported.module, path.name, exported.sampler, exported.features)
     ckpt = load_checkpoint(path)
-    sampler, feats = _configs(ckpt.training_summary)
+    sampler, feats = _configs(ckpt.training_summary, ckpt.model)
     return LoadedModel(ckpt.model, f"{path.parent.name}/{path.name}", sampler, feats)
 
 

@@ -74,16 +74,11 @@ def sampler_config(config: Any, training_summary: dict[str, Any] | None) -> dict
     from citf_core.sampling import SamplerConfig
 
     recorded = (training_summary or {}).get("sampler")
-    sampler = (
-        SamplerConfig(**recorded)
-        if recorded
-        else SamplerConfig(
-            dt_s=config.dt_s, history_steps=config.history_steps, future_steps=config.future_steps
-        )
-    )
-    grid = (sampler.dt_s, sampler.history_steps, sampler.future_steps)
-    if grid != (config.dt_s, config.history_steps, config.future_steps):
-        raise ValueError(f"training samples {grid} do not match the model's (dt, H, F)")
+    grid = (config.dt_s, config.history_steps, config.future_steps)
+    sampler = SamplerConfig.from_record(recorded, *grid)
+    samples = (sampler.dt_s, sampler.history_steps, sampler.future_steps)
+    if samples != grid:
+        raise ValueError(f"training samples {samples} do not match the model's (dt, H, F)")
     return sampler.to_dict()
 
 

@@ -70,13 +70,8 @@ class ExportedModel:
 
         m = self.manifest
         recorded = m.get("sampler_config") or (m.get("training_summary") or {}).get("sampler")
-        if recorded:
-            return SamplerConfig(**recorded)
-        return SamplerConfig(
-            dt_s=float(m["dt_s"]),
-            history_steps=int(m["history_steps"]),
-            future_steps=int(m["future_steps"]),
-        )
+        grid = float(m["dt_s"]), int(m["history_steps"]), int(m["future_steps"])
+        return SamplerConfig.from_record(recorded, *grid)
 
     @property
     def mode_names(self) -> tuple[str, ...]:

@@ -54,3 +54,13 @@ class SamplerConfig:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able record of the configuration (for manifests)."""
         return asdict(self)
+
+    @classmethod
+    def from_record(
+        cls, record: dict[str, Any] | None, dt_s: float, history_steps: int, future_steps: int
+    ) -> SamplerConfig:
+        """A recorded configuration (``to_dict`` output: a manifest's, a training
+        summary's), or, for records older than that, the defaults on the model's grid."""
+        if record:
+            return cls(**record)
+        return cls(dt_s=dt_s, history_steps=history_steps, future_steps=future_steps)
