@@ -46,6 +46,14 @@ class FeatureConfig:
 
     @classmethod
     def from_record(cls, record: dict[str, Any] | None) -> FeatureConfig:
-        """Inverse of :meth:`to_dict` (the schema version is checked by the caller);
-        None or an empty record gives the defaults."""
-        return cls(**{k: v for k, v in (record or {}).items() if k != "schema_version"})
+        """Inverse of :meth:`to_dict`; None or an empty record gives the defaults.
+        ValueError for a record of another feature schema version (features computed by
+        other code: nothing made with them may pass for this version's)."""
+        record = record or {}
+        version = record.get("schema_version", FEATURE_SCHEMA_VERSION)
+        if version != FEATURE_SCHEMA_VERSION:
+            raise ValueError(
+                f"feature schema version {version!r}, the running code computes "
+                f"{FEATURE_SCHEMA_VERSION}"
+            )
+        return cls(**{k: v for k, v in record.items() if k != "schema_version"})

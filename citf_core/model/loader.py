@@ -126,11 +126,13 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
             f"the running code computes version {FEATURE_SCHEMA_VERSION}; re-export or retrain it"
         )
     recorded = manifest["feature_config"]
+    if not isinstance(recorded, dict):
+        raise ValueError(
+            f"manifest feature_config is not valid: expected an object, got {recorded!r}"
+        )
     try:
-        if not isinstance(recorded, dict):
-            raise TypeError(f"expected an object, got {recorded!r}")
         FeatureConfig.from_record(recorded)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError) as exc:  # unknown fields, bad values, other schema
         raise ValueError(f"manifest feature_config is not valid: {exc}") from exc
     if feature_config is None:
         return
