@@ -8,7 +8,7 @@ from typing import Any
 
 import torch
 
-from citf_core.features import FEATURE_SCHEMA_VERSION
+from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.sampling.shards import SampleTensors, load_split
 from citf_core.training.config import TrainConfig
 from citf_core.training.distributed import finish, init_world
@@ -59,10 +59,17 @@ def _initial_model(
     if init is None:
         return new_model(cfg, model_config, train, ttc_max_s)
     from citf_core.model.checkpoint import load_checkpoint
+    from citf_core.model.registry import model_normalization
 
     ckpt = load_checkpoint(init)
     if ckpt.kind != cfg.model:
         raise ValueError(f"--init {init} holds a {ckpt.kind!r} model, not {cfg.model!r}")
+    stats = model_normalization(ckpt.model)
+    if stats is not None and stats.ttc_max_s != ttc_max_s:  # its safety inputs scale by it
+        raise ValueError(
+            f"--init {init} was trained on samples with ttc_max_s {stats.ttc_max_s}, "
+            f"these have {ttc_max_s}"
+        )
     return ckpt.model.train()
 
 
@@ -98,7 +105,7 @@ def train_run(
         "device": str(world.device),
         "torch_threads": torch.get_num_threads(),
     }
-    ttc_max_s = float(summary["features"]["ttc_max_s"])
+    ttc_max_s = FeatureConfig.from_record(summary["features"]).ttc_max_s
     model = _initial_model(cfg, model_config, train, init, ttc_max_s)
     if init is not None:
         summary["init"] = str(init)

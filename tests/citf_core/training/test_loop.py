@@ -100,3 +100,17 @@ def test_init_fine_tunes_from_a_checkpoint(samples_dir: Path, tmp_path: Path) ->
             {},
             init=tmp_path / "base" / "last.pt",
         )
+
+
+def test_init_from_samples_of_another_ttc_cap_is_refused(samples_dir: Path, tmp_path: Path) -> None:
+    import json
+    import shutil
+
+    train_run([samples_dir], [samples_dir], tmp_path / "base", _cfg(1), TINY_CITF)
+    other = tmp_path / "samples-ttc8"
+    shutil.copytree(samples_dir, other)
+    manifest = json.loads((other / "manifest.json").read_text())
+    manifest["features"]["ttc_max_s"] = 8.0
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match=r"ttc_max_s 10\.0, these have 8\.0"):
+        train_run([other], [other], tmp_path / "x", _cfg(1), {}, init=tmp_path / "base" / "last.pt")
