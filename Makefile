@@ -129,7 +129,7 @@ results: setup
 	$(BIN)/citf evaluate --model $(RUNS)/lstm-final.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
 	$(BIN)/citf evaluate --model cv $(TEST_DATA) --json $(RUNS)/eval/cv.json
 	$(BIN)/citf evaluate --model ca $(TEST_DATA) --json $(RUNS)/eval/ca.json
-	for m in citf lstm; do for c in $(CANDIDATES); do \
+	for m in citf lstm; do for c in $(CANDIDATES) default; do \
 		$(BIN)/citf evaluate --model $(RUNS)/$$m-$$c/best.pt $(TEST_DATA) \
 			--json $(RUNS)/eval/$$m-$$c.json; \
 	done; done
