@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import queue
+from collections.abc import Iterator
+
 import pytest
 from fastapi.testclient import TestClient
 
@@ -150,43 +154,40 @@ class _Blocking:
         return self.model.predict(batch)
 
 
-def test_full_queue_leaves_the_session_where_it_was(model_dir, model) -> None:
-    import queue
+@contextlib.contextmanager
+def _full_queue(client: TestClient) -> Iterator[None]:
+    """The inference queue reads as full (a one-slot queue holding a job) meanwhile."""
+    worker = client.app.state.predictor.worker  # type: ignore[attr-defined]
+    jammed: queue.Queue = queue.Queue(maxsize=1)
+    jammed.put(None)
+    worker._queue, kept = jammed, worker._queue
+    try:
+        yield
+    finally:
+        worker._queue = kept
 
+
+def test_full_queue_leaves_the_session_where_it_was(model_dir, model) -> None:
     with make_client(model_dir, model) as client:
         for b in stream_bodies("q", seconds=3.2):
             assert client.post("/v1/predict", json=b).status_code == 200
         before = client.get("/v1/sessions/q").json()
-        worker = client.app.state.predictor.worker  # type: ignore[attr-defined]
-        jammed: queue.Queue = queue.Queue(maxsize=1)
-        jammed.put(None)
-        worker._queue, kept = jammed, worker._queue
-        try:
+        with _full_queue(client):
             # 3.4 s crosses a 5 Hz tick: this answer needs the model
             late = {**body(session_id="q", timestamp=3.4), "vehicles": vehicles(3.4)}
             r = client.post("/v1/predict", json=late)
             assert r.status_code == 503 and r.headers["retry-after"] == "1"
             assert client.get("/v1/sessions/q").json() == before  # not advanced
-        finally:
-            worker._queue = kept
         assert client.post("/v1/predict", json=late).status_code == 200  # the retry works
 
 
 def test_full_queue_still_answers_between_ticks_from_the_last_pass(model_dir, model) -> None:
-    import queue
-
     with make_client(model_dir, model) as client:
         for b in stream_bodies("r", seconds=3.2):
             assert client.post("/v1/predict", json=b).status_code == 200
-        worker = client.app.state.predictor.worker  # type: ignore[attr-defined]
-        jammed: queue.Queue = queue.Queue(maxsize=1)
-        jammed.put(None)
-        worker._queue, kept = jammed, worker._queue
-        try:
+        with _full_queue(client):
             between = {**body(session_id="r", timestamp=3.3), "vehicles": vehicles(3.3)}
             r = client.post("/v1/predict", json=between)  # 3.3 s: still the 3.2 s tick
             assert r.status_code == 200 and r.json()["objects"]
             assert r.json()["timing"]["inference_ms"] == 0.0
             assert client.get("/v1/sessions/r").json()["last_timestamp"] == 3.3
-        finally:
-            worker._queue = kept

@@ -71,17 +71,23 @@ def test_a_vehicle_appearing_between_ticks_runs_the_model(model_dir, model) -> N
         assert answer["timing"]["inference_ms"] > 0.0  # conservative: a new track, a new pass
 
 
-def test_between_ticks_the_inputs_are_not_rebuilt(model_dir, model, monkeypatch) -> None:
+def _count_input_builds(monkeypatch) -> list[float]:  # type: ignore[no-untyped-def]
+    """The snapshot times at which the predictor builds model inputs, from now on."""
     import service.predictor as predictor
 
     built: list[float] = []
     original = predictor.target_inputs
 
-    def counting(session, snapshot, requested):  # type: ignore[no-untyped-def]
+    def counting(session, snapshot, wanted):  # type: ignore[no-untyped-def]
         built.append(snapshot.timestamp_s)
-        return original(session, snapshot, requested)
+        return original(session, snapshot, wanted)
 
     monkeypatch.setattr(predictor, "target_inputs", counting)
+    return built
+
+
+def test_between_ticks_the_inputs_are_not_rebuilt(model_dir, model, monkeypatch) -> None:
+    built = _count_input_builds(monkeypatch)
     with make_client(model_dir, model) as c:
         last = _streamed(c, "r")
         built.clear()
@@ -103,16 +109,7 @@ def test_a_vehicle_left_out_between_ticks_is_not_answered(model_dir, model) -> N
 
 
 def test_pending_only_sessions_stay_pending_between_ticks(model_dir, model, monkeypatch) -> None:
-    import service.predictor as predictor
-
-    built: list[float] = []
-    original = predictor.target_inputs
-
-    def counting(session, snapshot, wanted):  # type: ignore[no-untyped-def]
-        built.append(snapshot.timestamp_s)
-        return original(session, snapshot, wanted)
-
-    monkeypatch.setattr(predictor, "target_inputs", counting)
+    built = _count_input_builds(monkeypatch)
     with make_client(model_dir, model) as c:
         first = stream_bodies("p", seconds=0.1)  # two snapshots: no full history yet
         answers = [c.post("/v1/predict", json=b).json() for b in first]
