@@ -10,6 +10,7 @@ from torch import Tensor, nn
 
 from citf_core.model.config import CITFConfig
 from citf_core.model.decoder import MultimodalDecoder
+from citf_core.model.gru_pair import paired_gru
 from citf_core.model.inputs import check_inputs, step_validity, zero_invalid
 from citf_core.model.layers import mlp
 from citf_core.model.leanformer import Leanformer, MeanPoolInteraction
@@ -46,6 +47,12 @@ class CITF(nn.Module):
         )
         k_width = (1 + int(c.use_safety)) * c.stream_dim
         self.gru_k = nn.GRU(k_width, c.lean_dim, batch_first=True) if lean else None
+        # with both GRUs, the target's streams [safety, (behaviour,)] priority feed them as
+        # one input: L_q reads all but priority, L_k safety and priority (see paired_gru)
+        width = c.stream_dim
+        self.pair_grus = True  # False runs them apart (flops.forward_flops counts them so)
+        self.q_columns = list(range(q_streams * width))
+        self.k_columns = list(range(width)) + [q_streams * width + i for i in range(width)]
         self.leanformer = Leanformer(c) if lean else None
         self.pool = None if lean else MeanPoolInteraction(c)
         self.decoder = MultimodalDecoder(c)
@@ -91,10 +98,18 @@ class CITF(nn.Module):
         Eqs. 33-34 carry no agent index; they are computed for the target, the agent being
         predicted, and added (eq. 33) to the query and key inputs of every agent's token at
         the same step, so every key is read in the light of the target's own state. A GRU per
-        agent would cost about 3 ms of a 10 ms budget for 32 targets on 2 CPU cores.
+        agent would cost about 3 ms of a 10 ms budget for 32 targets on 2 CPU cores. With
+        both, the two GRUs run as one (:func:`paired_gru`, the same recurrences).
         """
         l_q: Tensor | None = None
         l_k: Tensor | None = None
+        if self.pair_grus and self.gru_q is not None and self.gru_k is not None:
+            target = torch.cat([s[:, 0] for s in streams], dim=-1)
+            q, k = self.gru_q, self.gru_k
+            q_weights = [q.weight_ih_l0, q.weight_hh_l0, q.bias_ih_l0, q.bias_hh_l0]
+            k_weights = [k.weight_ih_l0, k.weight_hh_l0, k.bias_ih_l0, k.bias_hh_l0]
+            # mypy types nn.GRU's weight attributes as Tensor | Module
+            return paired_gru(target, q_weights, self.q_columns, k_weights, self.k_columns)  # type: ignore[arg-type]
         if self.gru_q is not None:
             l_q, _ = self.gru_q(torch.cat([s[:, 0] for s in streams[:-1]], dim=-1))
         if self.gru_k is not None:

@@ -6,7 +6,9 @@ FlopCounterMode counts the matrix products it dispatches (Linear, matmul, bmm) b
 saw inside a recurrent module is discarded and all recurrent layers are counted from their
 shapes, like attention: a recurrent layer costs 2 * S * T * gates * hidden *
 (input + hidden) (gates: 4 LSTM, 3 GRU), attention 2 * Tq * Tk * (d_qk + d_v) per map.
-Element-wise work (activations, norms) is not counted, as is usual.
+Element-wise work (activations, norms) is not counted, as is usual. Modules that run
+two GRUs as one (``pair_grus``, :mod:`citf_core.model.gru_pair`) are counted with them
+apart: the model's FLOPs, not the zero blocks of the pairing.
 """
 
 from __future__ import annotations
@@ -75,6 +77,9 @@ def forward_flops(model: nn.Module, inputs: Sequence[Tensor]) -> FlopBreakdown:
         for m in model.modules()
         if isinstance(m, nn.LSTM | nn.GRU)
     ]
+    paired = [m for m in model.modules() if getattr(m, "pair_grus", False)]
+    for m in paired:
+        m.pair_grus = False
     try:
         with (
             torch.no_grad(),
@@ -85,6 +90,8 @@ def forward_flops(model: nn.Module, inputs: Sequence[Tensor]) -> FlopBreakdown:
     finally:
         for handle in handles:
             handle.remove()
+        for m in paired:
+            m.pair_grus = True
     per_module = counter.get_flop_counts()
     root = type(model).__name__
     seen_in_rnn = sum(

@@ -5,8 +5,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from citf_core.model import build_model
 from citf_core.model.flops import forward_flops
 from citf_core.model.layers import MultiHeadAttention
+from tests.citf_core.model.conftest import random_batch
 
 
 class _Wrap(nn.Module):
@@ -35,3 +37,15 @@ def test_attention_and_linears_are_counted() -> None:
     assert flops.matmul == 4 * 2 * s * t * c * c  # q, k, v and output projections
     assert flops.attention == 2 * (s * 2) * t * t * (4 + 4)
     assert flops.total == flops.matmul + flops.attention
+
+
+def test_paired_grus_are_counted_apart() -> None:
+    model = build_model("citf").eval()
+    b = random_batch(2, 3)
+    x = [b.kinematics, b.safety, b.behaviour, b.agent_mask, b.history_mask]
+    paired = forward_flops(model, x)
+    model.pair_grus = False
+    apart = forward_flops(model, x)
+    assert model.pair_grus is False  # left as it was found
+    assert paired == apart
+    assert paired.recurrent > 0 and apart.matmul == paired.matmul
