@@ -79,7 +79,7 @@ def forward_flops(model: nn.Module, inputs: Sequence[Tensor]) -> FlopBreakdown:
     ]
     paired = [m for m in model.modules() if getattr(m, "pair_grus", False)]
     for m in paired:
-        m.pair_grus = False
+        setattr(m, "pair_grus", False)  # noqa: B010 (mypy: an nn.Module attribute)
     try:
         with (
             torch.no_grad(),
@@ -91,7 +91,7 @@ def forward_flops(model: nn.Module, inputs: Sequence[Tensor]) -> FlopBreakdown:
         for handle in handles:
             handle.remove()
         for m in paired:
-            m.pair_grus = True
+            setattr(m, "pair_grus", True)  # noqa: B010
     per_module = counter.get_flop_counts()
     root = type(model).__name__
     seen_in_rnn = sum(

@@ -21,12 +21,30 @@ def key_bias(key_ok: Tensor, like: Tensor) -> Tensor:
     )
 
 
+def linear_rows(x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
+    """``functional.linear(x, weight, bias)``: x (..., C_in) -> (..., C_out) as one
+    product over the rows and the bias added in place.
+
+    On CPU, ``addmm`` copies the bias into every output row before a product that then
+    reads it back; for the models' thousands of narrow token rows that cost a third of a
+    Linear (4,608 x 24 rows, 24 outputs: 92 against 75 us with the separate addition)."""
+    rows = torch.mm(x.reshape(-1, x.shape[-1]), weight.t())
+    return rows.add_(bias).unflatten(0, x.shape[:-1])
+
+
+class RowLinear(nn.Linear):
+    """``nn.Linear`` (the same parameters and function) computed by :func:`linear_rows`."""
+
+    def forward(self, x: Tensor) -> Tensor:
+        return linear_rows(x, self.weight, self.bias)
+
+
 def mlp(in_dim: int, out_dim: int) -> nn.Sequential:
     """phi_MLP: the paper describes it as "a fully connected layer"; Linear + ReLU.
 
     The ReLU works in place on the Linear's fresh output (nothing else holds it): one
     pass over memory fewer per token, ~3% of a CITF forward (bench/model.py --compare)."""
-    return nn.Sequential(nn.Linear(in_dim, out_dim), nn.ReLU(inplace=True))
+    return nn.Sequential(RowLinear(in_dim, out_dim), nn.ReLU(inplace=True))
 
 
 class GatedNorm(nn.Module):
@@ -58,8 +76,8 @@ class GatedNorm(nn.Module):
 
     def _gated(self, x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
         c = weight.shape[0] // 2
-        value = functional.linear(x, weight[:c], bias[:c])
-        gate = torch.sigmoid(functional.linear(x, weight[c:], bias[c:]))
+        value = linear_rows(x, weight[:c], bias[:c])
+        gate = torch.sigmoid(linear_rows(x, weight[c:], bias[c:]))
         return self.norm(self.mlp(value * gate))
 
 
@@ -77,9 +95,9 @@ class MultiHeadAttention(nn.Module):
         super().__init__()
         self.heads = heads
         self.head_dim = dim // heads
-        self.q = nn.Linear(q_dim, dim)
-        self.k = nn.Linear(k_dim, dim)
-        self.v = nn.Linear(v_dim, dim)
+        self.q = RowLinear(q_dim, dim)
+        self.k = RowLinear(k_dim, dim)
+        self.v = RowLinear(v_dim, dim)
         self.out = nn.Linear(dim, dim)
 
     def _split(self, x: Tensor) -> Tensor:
@@ -106,7 +124,7 @@ class MultiHeadAttention(nn.Module):
         # and Linear on such a 3-D input ran as a batched product per sequence (1-3% of a
         # forward pass, bench/model.py --compare)
         s, t, c = x.shape
-        qkv = functional.linear(x.reshape(s * t, c), weight, bias).reshape(s, t, -1)
+        qkv = linear_rows(x.reshape(s * t, c), weight, bias).reshape(s, t, -1)
         q, k, v = qkv.chunk(3, dim=-1)
         return self._attend(q, k, v, valid)
 
@@ -120,7 +138,12 @@ class MultiHeadAttention(nn.Module):
 
 
 class TokenGroupNorm(nn.Module):
-    """GroupNorm over the channels of every token: (S, T, C) -> (S, T, C)."""
+    """GroupNorm over the channels of every token: (S, T, C) -> (S, T, C).
+
+    Computed as a layer norm over each group's C / G channels, then the per-channel
+    affine map: the same function as ``nn.GroupNorm`` on the (S * T, C) rows (its
+    parameters, so checkpoints are unchanged), whose CPU kernel took 224 against 133 us
+    for 512 tokens of 92 channels in 4 groups."""
 
     def __init__(self, groups: int, channels: int) -> None:
         super().__init__()
@@ -128,7 +151,9 @@ class TokenGroupNorm(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         s, t, c = x.shape
-        return self.norm(x.reshape(s * t, c)).reshape(s, t, c)
+        width = c // self.norm.num_groups
+        y = functional.layer_norm(x.reshape(-1, width), [width], eps=self.norm.eps)
+        return torch.addcmul(self.norm.bias, y.reshape(s, t, c), self.norm.weight)
 
 
 def gaussian_params(raw: Tensor, mu_scale_m: float = 1.0) -> tuple[Tensor, Tensor, Tensor]:

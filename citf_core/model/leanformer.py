@@ -14,7 +14,7 @@ from torch import Tensor, nn
 from torch.nn import functional
 
 from citf_core.model.config import CITFConfig
-from citf_core.model.layers import key_bias, mlp
+from citf_core.model.layers import RowLinear, key_bias, mlp
 
 
 class Leanformer(nn.Module):
@@ -38,7 +38,7 @@ class Leanformer(nn.Module):
         self.pre_q, self.pre_k, self.pre_v = mlp(d, d), mlp(d, d), mlp(d, d)
         # W^Q of eq. 33 followed by the per-head W_i^Q of eq. 36 is one linear map; the
         # same holds for K and V, so each pair is a single Linear.
-        self.w_q, self.w_k, self.w_v = nn.Linear(d, d), nn.Linear(d, d), nn.Linear(d, d)
+        self.w_q, self.w_k, self.w_v = nn.Linear(d, d), RowLinear(d, d), RowLinear(d, d)
         self.u = nn.Parameter(torch.randn(self.heads, k, n) / math.sqrt(n))
         self.f = nn.Parameter(torch.randn(self.heads, k, n) / math.sqrt(n))
         self.out = nn.Linear(d, d)

@@ -11,7 +11,7 @@ from torch import Tensor, nn
 
 from citf_core.batch import N_BEHAVIOUR, N_SAFETY
 from citf_core.model.config import CITFConfig
-from citf_core.model.layers import GatedNorm, MultiHeadAttention, mlp
+from citf_core.model.layers import GatedNorm, MultiHeadAttention, RowLinear, mlp
 
 
 def normalized_adjacency(
@@ -50,7 +50,7 @@ class SafetyAssessment(nn.Module):
         self.self_weight = float(config.gcn_self_weight)
         self.embed = mlp(N_SAFETY, config.embed_dim)
         dims = [config.embed_dim, config.gcn_dim, config.gcn_dim, config.gcn_dim]
-        self.gcn = nn.ModuleList([nn.Linear(dims[i], dims[i + 1]) for i in range(3)])
+        self.gcn = nn.ModuleList([RowLinear(dims[i], dims[i + 1]) for i in range(3)])
         self.pre_q = mlp(config.gcn_dim, config.gcn_dim)
         self.pre_k = mlp(config.gcn_dim, config.gcn_dim)
         self.pre_v = mlp(config.gcn_dim, config.gcn_dim)

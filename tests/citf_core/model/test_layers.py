@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import torch
 
-from citf_core.model.layers import GatedNorm, MultiHeadAttention, gaussian_params
+from citf_core.model.layers import (
+    GatedNorm,
+    MultiHeadAttention,
+    TokenGroupNorm,
+    gaussian_params,
+)
 
 
 def test_fused_self_attention_equals_forward() -> None:
@@ -88,3 +93,16 @@ def test_mu_scale_multiplies_only_the_mean() -> None:
     base = gaussian_params(raw)
     assert torch.allclose(mu, 10.0 * base[0])
     assert torch.equal(sigma, base[1]) and torch.equal(rho, base[2])
+
+
+def test_token_group_norm_is_group_norm_per_token() -> None:
+    torch.manual_seed(0)
+    norm = TokenGroupNorm(4, 12)
+    with torch.no_grad():
+        norm.norm.weight.normal_()
+        norm.norm.bias.normal_()
+    x = torch.randn(3, 5, 12) * 7 + 2
+    want = norm.norm(x.reshape(15, 12)).reshape(3, 5, 12)
+    torch.testing.assert_close(norm(x), want, atol=1e-5, rtol=1e-5)
+    strided = torch.randn(5, 3, 12).transpose(0, 1)  # an LSTM's batch-first output
+    torch.testing.assert_close(norm(strided), norm(strided.contiguous()))
