@@ -2,13 +2,17 @@
 
     .venv/bin/python bench/service.py [--model DIR] [--sessions 1 4 16] [--seconds 6]
                                       [--parts 1 2] [--clients raw httpx]
+                                      [--reads timing whole]
 
 Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
 a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
 p50/p90/p99 of the client-side latency and of the server's feature and model times from
 the same requests (``timing`` of the response) as a markdown table, once per
 ``CITF_INFERENCE_PARTS`` value (a fresh server each; 1 = each batch in one piece is the
-reference). Responses are parsed with orjson, outside the timed span.
+reference). Of each answer the client reads only the ``timing`` at its end, outside the
+timed span (the first measured answer of each session is parsed whole and checked);
+``--reads whole`` parses every answer, as the client did until 2026-12-14 05:00 UTC
+(~2-5 ms of the shared cores per answer).
 
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
@@ -70,7 +74,7 @@ class RawConnection:
         return await self.reader.readexactly(length)
 
 
-async def run_session(post: Post, sid: str, seconds: float, out: list) -> None:
+async def run_session(post: Post, sid: str, seconds: float, out: list, whole: bool) -> None:
     start = time.perf_counter()
     n_warm, n_total = round(WARMUP_S * HZ), round((WARMUP_S + seconds) * HZ)
     for f in range(n_total):
@@ -80,17 +84,32 @@ async def run_session(post: Post, sid: str, seconds: float, out: list) -> None:
         content = await post(body)
         latency = time.perf_counter() - sent
         if f >= n_warm:
-            timing = orjson.loads(content)["timing"]
+            if whole:  # the reference: what the client spent before
+                timing = orjson.loads(content)["timing"]
+            else:
+                timing = response_timing(content, check=f == n_warm)
             out.append((1e3 * latency, timing["features_ms"], timing["inference_ms"]))
 
 
-async def measure(port: int, sessions: int, seconds: float, client: str) -> np.ndarray:
+def response_timing(content: bytes, check: bool = False) -> dict:
+    """The ``timing`` of a /v1/predict answer, read from its end (the server writes it
+    last): parsing the whole 0.65 MB answer took the client ~2-5 ms of the two cores it
+    shares with the server, per request. ``check`` parses it all and compares."""
+    timing = orjson.loads(content[content.rindex(b'"timing":') + 9 : -1])
+    if check:
+        whole = orjson.loads(content)
+        if whole["timing"] != timing or len(whole["objects"]) != N_VEHICLES:
+            raise RuntimeError("unexpected answer: " + content[:200].decode(errors="replace"))
+    return timing
+
+
+async def measure(port: int, sessions: int, seconds: float, client: str, whole: bool) -> np.ndarray:
     out: list = []
-    sids = [f"{client}{sessions}-{i}" for i in range(sessions)]
+    sids = [f"{client}-{'whole' if whole else 'timing'}-{sessions}-{i}" for i in range(sessions)]
     if client == "raw":
         conns = [RawConnection(*await asyncio.open_connection("127.0.0.1", port)) for _ in sids]
         pairs = zip(conns, sids, strict=True)
-        await asyncio.gather(*(run_session(c.post, s, seconds, out) for c, s in pairs))
+        await asyncio.gather(*(run_session(c.post, s, seconds, out, whole) for c, s in pairs))
         for c in conns:
             c.writer.close()
         return np.array(out)
@@ -103,7 +122,7 @@ async def measure(port: int, sessions: int, seconds: float, client: str) -> np.n
             r = await c.post("/v1/predict", content=body, headers=headers)
             return r.raise_for_status().content
 
-        await asyncio.gather(*(run_session(post, s, seconds, out) for s in sids))
+        await asyncio.gather(*(run_session(post, s, seconds, out, whole) for s in sids))
     return np.array(out)
 
 
@@ -116,6 +135,10 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=6.0)
     p.add_argument("--parts", type=int, nargs="+", default=[1, 2], help="CITF_INFERENCE_PARTS")
     p.add_argument("--clients", nargs="+", default=["raw", "httpx"], choices=["raw", "httpx"])
+    p.add_argument(
+        "--reads", nargs="+", default=["timing"], choices=["timing", "whole"],
+        help="what the client parses of each answer (whole: the reference, as before)",
+    )  # fmt: skip
     args = p.parse_args()
     model = args.model
     if not (model / "manifest.json").is_file():
@@ -125,30 +148,34 @@ def main() -> None:
             check=True,
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
-    print("| client | parts | sessions | requests | e2e p50 / p90 / p99 ms "
+    print("| client | reads | parts | sessions | requests | e2e p50 / p90 / p99 ms "
           "| e2e p50 ms at ticks / between | features p50 / p99 ms "
           "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for parts in args.parts:
-        bench_server(model, parts, args.sessions, args.seconds, args.clients)
+        bench_server(model, parts, args.sessions, args.seconds, args.clients, args.reads)
 
 
 def bench_server(
-    model: Path, parts: int, sessions: list[int], seconds: float, clients: list[str]
+    model: Path,
+    parts: int,
+    sessions: list[int],
+    seconds: float,
+    clients: list[str],
+    reads: list[str],
 ) -> None:
-    """One fresh server with CITF_INFERENCE_PARTS=parts; a row per client and session count."""
+    """One fresh server with CITF_INFERENCE_PARTS=parts; a row per client, way of reading
+    the answers and session count."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = serve(model, port, inference_parts=str(parts))
     try:
         for client in clients:
-            for n in sessions:
-                print(
-                    f"| {client} | {parts} | {n} | "
-                    + _row(asyncio.run(measure(port, n, seconds, client))),
-                    flush=True,
-                )
+            for read in reads:
+                for n in sessions:
+                    rows = asyncio.run(measure(port, n, seconds, client, read == "whole"))
+                    print(f"| {client} | {read} | {parts} | {n} | " + _row(rows), flush=True)
     finally:
         proc.terminate()
         proc.wait(timeout=20)

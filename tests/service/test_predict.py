@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import orjson
 from fastapi.testclient import TestClient
 
 from tests.service.conftest import stream_bodies, vehicles
@@ -81,3 +82,11 @@ def test_targets_select_and_gaps_are_flagged(client: TestClient) -> None:
     body = {**bodies[-1], "timestamp": 4.1, "targets": [3, 1], "vehicles": vehicles(4.1)}
     r = client.post("/v1/predict", json=body).json()
     assert [o["object_id"] for o in r["objects"]] == [3, 1]
+
+
+def test_timing_is_the_last_field_of_the_answer(client: TestClient) -> None:
+    """bench/service.py reads ``timing`` off the end of each answer without parsing it."""
+    r = client.post("/v1/predict", json=stream_bodies("t")[0])
+    assert list(r.json())[-1] == "timing"
+    tail = r.content[r.content.rindex(b'"timing":') + 9 : -1]
+    assert orjson.loads(tail) == r.json()["timing"]
