@@ -28,6 +28,8 @@ def linear_rows(x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
     On CPU, ``addmm`` copies the bias into every output row before a product that then
     reads it back; for the models' thousands of narrow token rows that cost a third of a
     Linear (4,608 x 24 rows, 24 outputs: 92 against 75 us with the separate addition)."""
+    if x.dim() < 2:
+        return functional.linear(x, weight, bias)
     rows = torch.mm(x.reshape(-1, x.shape[-1]), weight.t())
     return rows.add_(bias).unflatten(0, x.shape[:-1])
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from citf_core.model.layers import (
     GatedNorm,
     MultiHeadAttention,
+    RowLinear,
     TokenGroupNorm,
     gaussian_params,
 )
@@ -106,3 +108,18 @@ def test_token_group_norm_is_group_norm_per_token() -> None:
     torch.testing.assert_close(norm(x), want, atol=1e-5, rtol=1e-5)
     strided = torch.randn(5, 3, 12).transpose(0, 1)  # an LSTM's batch-first output
     torch.testing.assert_close(norm(strided), norm(strided.contiguous()))
+
+
+@pytest.mark.parametrize("shape", [(3,), (4, 3), (2, 4, 3), (2, 5, 4, 3), (0, 3), (2, 0, 3)])
+def test_row_linear_is_linear(shape: tuple[int, ...]) -> None:
+    torch.manual_seed(0)
+    layer = RowLinear(3, 2)
+    x = torch.randn(*shape)
+    want = torch.nn.functional.linear(x, layer.weight, layer.bias)
+    for got in (layer(x), torch.jit.script(layer)(x)):
+        assert got.shape == want.shape
+        torch.testing.assert_close(got, want)
+    strided = torch.randn(4, 2, 3).transpose(0, 1)  # an LSTM's batch-first output
+    torch.testing.assert_close(
+        layer(strided), torch.nn.functional.linear(strided, layer.weight, layer.bias)
+    )
