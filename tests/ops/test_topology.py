@@ -10,7 +10,7 @@ import asyncio
 import json
 import re
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,13 +161,19 @@ def test_a_dead_replica_loses_only_its_own_sessions_which_resume_on_the_survivor
     ]
     assert len(ids) == 6
 
-    async def replay_and_kill() -> ReplayResult:
-        task = asyncio.create_task(_replay(topology, recording, ids, "http", duration_s=9.0))
-        await asyncio.sleep(4.2 / SPEED)  # every session has its 3 s of history by now
-        topology.replica(victim).proc.kill()
-        return await task
+    sent = [0]
 
-    result = asyncio.run(replay_and_kill())
+    def kill_once_every_session_has_its_history() -> None:
+        # 6 sessions at 5 Hz from t = 0: 6 x 19 answers put them at t = 3.6 s on average,
+        # past the 3 s of history each needs, however far the load lets them lag behind
+        # the wall clock (a wall-clock kill came at t = 2.8 s once, under the full suite)
+        sent[0] += 1
+        if sent[0] == 6 * 19:
+            topology.replica(victim).proc.kill()
+
+    result = asyncio.run(
+        _replay(topology, recording, ids, "http", 9.0, kill_once_every_session_has_its_history)
+    )
     for s in result.sessions:
         statuses = [r.status for r in s.requests]
         assert len(s.requests) == len(PLANS_SCENES[s.session_id]), "a snapshot was skipped"
@@ -195,12 +201,17 @@ PLANS_SCENES: dict[str, list] = {}
 
 
 async def _replay(
-    topology: Topology, recording: Recording, ids: list[str], transport: str, duration_s: float
+    topology: Topology,
+    recording: Recording,
+    ids: list[str],
+    transport: str,
+    duration_s: float,
+    on_request: Callable[[], None] | None = None,
 ) -> ReplayResult:
     plans = [SessionPlan(sid, recording, recording.scenes(5.0, 0.0, duration_s)) for sid in ids]
     PLANS_SCENES.update({p.session_id: p.scenes for p in plans})
     config = ReplayConfig(topology.lb_url, transport, speed=SPEED, rate_hz=5.0)  # type: ignore[arg-type]
-    return await run_replay(plans, config)
+    return await run_replay(plans, config, on_request)
 
 
 def replay(
