@@ -183,7 +183,9 @@ def test_a_dead_replica_loses_only_its_own_sessions_which_resume_on_the_survivor
             assert s.resumes == 0 and s.probes == 0
             continue
         errors = [st for st in statuses if st != 200]
-        assert set(errors) <= {502}, errors
+        # 502 from nginx, or no answer at all (None, a transport error: seen once with the
+        # cores overloaded; the client takes it for a lost replica, as it takes a 502)
+        assert set(errors) <= {502, None}, errors
         assert errors or s.lost or s.recreated, f"{s.session_id}: the loss went unnoticed"
         assert s.resumes >= 1, s.session_id
         after = [r for r in s.requests if r.resumed]
