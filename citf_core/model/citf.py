@@ -99,11 +99,14 @@ class CITF(nn.Module):
         predicted, and added (eq. 33) to the query and key inputs of every agent's token at
         the same step, so every key is read in the light of the target's own state. A GRU per
         agent would cost about 3 ms of a 10 ms budget for 32 targets on 2 CPU cores. With
-        both, the two GRUs run as one (:func:`paired_gru`, the same recurrences).
+        both, on CPU, the two GRUs run as one (:func:`paired_gru`, the same recurrences).
         """
         l_q: Tensor | None = None
         l_k: Tensor | None = None
-        if self.pair_grus and self.gru_q is not None and self.gru_k is not None:
+        # on CPU only: its GRU runs step by step; cuDNN's fuses the steps and wants the
+        # modules' own flattened weights
+        paired = self.pair_grus and streams[0].device.type == "cpu"
+        if paired and self.gru_q is not None and self.gru_k is not None:
             target = torch.cat([s[:, 0] for s in streams], dim=-1)
             q, k = self.gru_q, self.gru_k
             q_weights = [q.weight_ih_l0, q.weight_hh_l0, q.bias_ih_l0, q.bias_hh_l0]

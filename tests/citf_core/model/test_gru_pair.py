@@ -73,3 +73,31 @@ def test_paired_scripts() -> None:
         x = torch.randn(2, 4, 3)
         for got, want in zip(torch.jit.script(pair)(x), pair(x), strict=True):
             torch.testing.assert_close(got, want)
+
+
+@pytest.mark.parametrize("ablation", ["F", "A"])
+def test_citf_with_paired_grus_equals_the_grus_apart(
+    ablation: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import citf_core.model.citf as citf_module
+    from citf_core.model import CITFConfig, build_model
+    from tests.citf_core.model.conftest import random_batch
+
+    calls = []
+
+    def counted(*args: object) -> tuple[torch.Tensor, torch.Tensor]:
+        calls.append(1)
+        return paired_gru(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(citf_module, "paired_gru", counted)
+    torch.manual_seed(0)
+    model = build_model("citf", CITFConfig.ablation(ablation).to_dict()).eval()
+    b = random_batch(3, 4)
+    x = (b.kinematics, b.safety, b.behaviour, b.agent_mask, b.history_mask)
+    with torch.no_grad():
+        paired = model(*x)
+        model.pair_grus = False
+        apart = model(*x)
+    assert calls == [1]  # the CPU forward took the paired path, and only once
+    for got, want in zip(paired, apart, strict=True):
+        torch.testing.assert_close(got, want, atol=1e-5, rtol=1e-5)
