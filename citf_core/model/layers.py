@@ -26,9 +26,11 @@ def linear_rows(x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
     product over the rows and the bias added in place.
 
     On CPU, ``addmm`` copies the bias into every output row before a product that then
-    reads it back; for the models' thousands of narrow token rows that cost a third of a
-    Linear (4,608 x 24 rows, 24 outputs: 92 against 75 us with the separate addition)."""
-    if x.dim() < 2:
+    reads it back; for the models' thousands of narrow token rows that cost about a fifth
+    of a Linear (4,608 x 24 rows, 24 outputs: 92 against 75 us with the separate
+    addition). Other devices fuse the bias into the product: ``functional.linear`` there,
+    and for 1-D inputs."""
+    if x.dim() < 2 or x.device.type != "cpu":
         return functional.linear(x, weight, bias)
     rows = torch.mm(x.reshape(-1, x.shape[-1]), weight.t())
     return rows.add_(bias).unflatten(0, x.shape[:-1])
@@ -122,12 +124,10 @@ class MultiHeadAttention(nn.Module):
         """self_attention without the output projection: (S, T, dim)."""
         weight = torch.cat([self.q.weight, self.k.weight, self.v.weight], dim=0)
         bias = torch.cat([self.q.bias, self.k.bias, self.v.bias], dim=0)
-        # on 2-D rows: the LSTMs' batch-first outputs are strided (time-major underneath),
-        # and Linear on such a 3-D input ran as a batched product per sequence (1-3% of a
-        # forward pass, bench/model.py --compare)
-        s, t, c = x.shape
-        qkv = linear_rows(x.reshape(s * t, c), weight, bias).reshape(s, t, -1)
-        q, k, v = qkv.chunk(3, dim=-1)
+        # linear_rows takes 2-D rows: the LSTMs' batch-first outputs are strided
+        # (time-major underneath), and Linear on such a 3-D input ran as a batched product
+        # per sequence (1-3% of a forward pass, bench/model.py --compare)
+        q, k, v = linear_rows(x, weight, bias).chunk(3, dim=-1)
         return self._attend(q, k, v, valid)
 
     def _attend(self, q: Tensor, k: Tensor, v: Tensor, key_valid: Tensor) -> Tensor:
