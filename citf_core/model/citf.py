@@ -47,12 +47,16 @@ class CITF(nn.Module):
         )
         k_width = (1 + int(c.use_safety)) * c.stream_dim
         self.gru_k = nn.GRU(k_width, c.lean_dim, batch_first=True) if lean else None
-        # with both GRUs, the target's streams [safety, (behaviour,)] priority feed them as
-        # one input: L_q reads all but priority, L_k safety and priority (see paired_gru)
+        # with both GRUs (so with safety), the target's streams [safety, (behaviour,)]
+        # priority feed them as one input: L_q reads all but priority, L_k safety and
+        # priority (see paired_gru); empty where there is no pair
         width = c.stream_dim
+        both = self.gru_q is not None and self.gru_k is not None
         self.pair_grus = True  # False runs them apart (flops.forward_flops counts them so)
-        self.q_columns = list(range(q_streams * width))
-        self.k_columns = list(range(width)) + [q_streams * width + i for i in range(width)]
+        self.q_columns = list(range(q_streams * width)) if both else []
+        self.k_columns = (
+            list(range(width)) + [q_streams * width + i for i in range(width)] if both else []
+        )
         self.leanformer = Leanformer(c) if lean else None
         self.pool = None if lean else MeanPoolInteraction(c)
         self.decoder = MultimodalDecoder(c)
