@@ -8,7 +8,8 @@ shapes, like attention: a recurrent layer costs 2 * S * T * gates * hidden *
 (input + hidden) (gates: 4 LSTM, 3 GRU), attention 2 * Tq * Tk * (d_qk + d_v) per map.
 Element-wise work (activations, norms) is not counted, as is usual. Modules that run
 two GRUs as one (``pair_grus``, :mod:`citf_core.model.gru_pair`) are counted with them
-apart: the model's FLOPs, not the zero blocks of the pairing.
+apart: the model's FLOPs, not the zero blocks of the pairing. Linear maps the code
+composes into one (``GatedNorm.after_linear``) are counted as run, one product each.
 """
 
 from __future__ import annotations

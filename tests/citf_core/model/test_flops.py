@@ -44,8 +44,9 @@ def test_paired_grus_are_counted_apart() -> None:
     b = random_batch(2, 3)
     x = [b.kinematics, b.safety, b.behaviour, b.agent_mask, b.history_mask]
     paired = forward_flops(model, x)
+    assert model.pair_grus is True  # counted apart, then left paired as it was found
     model.pair_grus = False
     apart = forward_flops(model, x)
-    assert model.pair_grus is False  # left as it was found
+    assert model.pair_grus is False  # and a module found unpaired stays so
     assert paired == apart
     assert paired.recurrent > 0 and apart.matmul == paired.matmul
