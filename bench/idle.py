@@ -22,6 +22,7 @@ import torch
 from model import bench_inputs  # bench/ is on sys.path when run as a script
 
 from citf_core.model import load_exported
+from citf_core.runtime import flush_subnormals
 
 
 def _spin(seconds: float) -> None:
@@ -53,6 +54,7 @@ def main() -> None:
     p.add_argument("--samples", type=Path, help="test windows instead of synthetic scenes")
     args = p.parse_args()
     torch.set_num_threads(1)
+    flush_subnormals()  # as the service's inference thread (before the inter-op pool starts)
     model = load_exported(args.model)
     x = bench_inputs(args.targets, args.samples)
     runs = {"plain": model.module, "split 2": model.split_rows(2).module}

@@ -18,8 +18,11 @@ the inter-op pool has ``torch.get_num_interop_threads()`` threads.
 code exported it, e.g. ``git show REV:models/citf-default/model.ts``) against the same
 weights scripted by this checkout's code, interleaved round by round on the same batches:
 an A/B of a code change that the VM's run-to-run drift cannot fake. With ``--samples``
-the batches are the first B test windows of a sample directory: a trained model on the
-synthetic scenes' random features runs into subnormal floats (~30% slower, both sides).
+the batches are the first B test windows of a sample directory instead of synthetic
+scenes. Subnormal floats are flushed to zero, as the service's inference thread does
+(since 2026-12-14 06:00 UTC; before, a trained model on the synthetic scenes' random
+features ran ~30% slower on them; the untrained one and real windows showed no
+difference).
 """
 
 from __future__ import annotations
@@ -39,11 +42,12 @@ from citf_core.model import (
     build_model,
     count_parameters,
     load_exported,
+    rebuild_model,
     script_model,
 )
 from citf_core.model.flops import forward_flops
-from citf_core.model.normalization import Normalization
 from citf_core.model.parallel import row_split
+from citf_core.runtime import flush_subnormals
 from citf_core.sampling.shards import load_split
 
 Inputs = tuple[torch.Tensor, ...]
@@ -88,9 +92,7 @@ def _load_pair(export_dir: Path) -> tuple[torch.jit.ScriptModule, torch.jit.Scri
     """(the export's scripted model, its weights scripted by this checkout's code)."""
     exported = load_exported(export_dir)
     m = exported.manifest
-    stats = m.get("normalization")
-    norm = None if stats is None else Normalization.from_dict(stats)
-    current = build_model(m["model_kind"], m["model_config"], norm)
+    current = rebuild_model(m["model_kind"], m["model_config"], m.get("normalization"))
     current.load_state_dict(exported.module.state_dict())
     return exported.module, script_model(current.eval())
 
@@ -162,6 +164,7 @@ def main() -> None:
     parser.add_argument("--samples", type=Path, help="--compare on these test windows")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    flush_subnormals()  # as the service's inference thread (before the inter-op pool starts)
     torch.manual_seed(0)
     if args.compare:
         compare(Path(args.compare), args.sizes, args.repeats, args.parts, args.samples)

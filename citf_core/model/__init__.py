@@ -5,7 +5,12 @@ Every model takes the raw tensors of :class:`citf_core.batch.Batch` and returns
 Exported models are loaded with :func:`load_exported` only.
 """
 
-from citf_core.model.checkpoint import Checkpoint, load_checkpoint, save_checkpoint
+from citf_core.model.checkpoint import (
+    Checkpoint,
+    load_checkpoint,
+    rebuild_model,
+    save_checkpoint,
+)
 from citf_core.model.citf import CITF
 from citf_core.model.config import CITFConfig, LSTMBaselineConfig, PhysicsConfig
 from citf_core.model.export import build_manifest, export_model, script_model
@@ -42,6 +47,7 @@ __all__ = [
     "model_kind",
     "parameter_table",
     "predict",
+    "rebuild_model",
     "save_checkpoint",
     "script_model",
 ]

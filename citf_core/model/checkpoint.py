@@ -84,18 +84,23 @@ def _read(path: Path) -> dict[str, Any]:
     return payload
 
 
+def rebuild_model(
+    kind: str, config: dict[str, Any], normalization: dict[str, Any] | None
+) -> nn.Module:
+    """The untrained model a checkpoint or manifest records (kind, model config,
+    normalisation statistics), configs from before a field existed read with its old value."""
+    full = {**LEGACY_CONFIG_VALUES.get(kind, {}), **config}
+    stats = None if normalization is None else Normalization.from_dict(normalization)
+    return build_model(kind, full, stats)
+
+
 def load_checkpoint(path: str | Path) -> Checkpoint:
     """Rebuild the model a checkpoint describes and load its weights (eval mode)."""
     p = Path(path)
     payload = _read(p)
-    stats = payload.get("normalization")
-    config = dict(payload["model_config"])
-    config = {**LEGACY_CONFIG_VALUES.get(payload["model_kind"], {}), **config}
     try:
-        model = build_model(
-            payload["model_kind"],
-            config,
-            None if stats is None else Normalization.from_dict(stats),
+        model = rebuild_model(
+            payload["model_kind"], dict(payload["model_config"]), payload.get("normalization")
         )
         model.load_state_dict(payload["state_dict"])
     except (TypeError, RuntimeError) as exc:
