@@ -69,7 +69,7 @@ async def _replay(run_replay: Any, plans: list, config: Any, total: int, progres
     from tqdm import tqdm
 
     with tqdm(total=total, unit="req", disable=None if progress else True) as bar:
-        return await run_replay(plans, config, lambda: bar.update(1))
+        return await run_replay(plans, config, lambda _sid, _record: bar.update(1))
 
 
 def load_recordings(path: Path, fmt: str | None) -> list[Any]:

@@ -110,9 +110,10 @@ def plan_sessions(
 async def run_replay(
     plans: Sequence[SessionPlan],
     config: ReplayConfig,
-    on_request: Callable[[], None] | None = None,
+    on_request: Callable[[str, RequestRecord], None] | None = None,
 ) -> ReplayResult:
-    """Run every session concurrently from one common start; ``on_request`` ticks progress."""
+    """Run every session concurrently from one common start; ``on_request(session_id,
+    record)`` follows each answer (progress bars, tests that act at a point of the replay)."""
     limits = httpx.Limits(max_connections=2 * len(plans) + 4, max_keepalive_connections=None)
     async with httpx.AsyncClient(
         base_url=config.url, timeout=config.timeout_s, limits=limits
@@ -136,7 +137,7 @@ async def _run_session(
     config: ReplayConfig,
     http: httpx.AsyncClient,
     wall0: float,
-    on_request: Callable[[], None] | None,
+    on_request: Callable[[str, RequestRecord], None] | None,
 ) -> SessionResult:
     out = SessionResult(plan.session_id, plan.recording.name)
     state, transport = ResumeState(), _transport(config, http, plan.session_id)
@@ -155,7 +156,7 @@ async def _run_session(
             state.on_answer(answer.status, answer.body, {v["id"] for v in vehicles})
             _record(out, plan.recording, scene.t_s, answer, resumed)
             if on_request is not None:
-                on_request()
+                on_request(plan.session_id, out.requests[-1])
     finally:
         await transport.close()
     out.wall_s = time.perf_counter() - wall0

@@ -18,7 +18,7 @@ import httpx
 import pytest
 
 from service.client import Recording, ReplayConfig, run_replay
-from service.client.replay import ReplayResult, SessionPlan
+from service.client.replay import ReplayResult, RequestRecord, SessionPlan
 from tests.ops.servers import (
     DOCKER,
     Replica,
@@ -161,14 +161,15 @@ def test_a_dead_replica_loses_only_its_own_sessions_which_resume_on_the_survivor
     ]
     assert len(ids) == 6
 
-    sent = [0]
+    reached: dict[str, float] = {}
 
-    def kill_once_every_session_has_its_history() -> None:
-        # 6 sessions at 5 Hz from t = 0: 6 x 19 answers put them at t = 3.6 s on average,
-        # past the 3 s of history each needs, however far the load lets them lag behind
-        # the wall clock (a wall-clock kill came at t = 2.8 s once, under the full suite)
-        sent[0] += 1
-        if sent[0] == 6 * 19:
+    def kill_once_every_session_has_its_history(session_id: str, record: RequestRecord) -> None:
+        # once every session has been answered at t >= 3 s of the recording (its 3 s of
+        # history), however far the load lets the replay lag behind the wall clock (a
+        # wall-clock kill came at t = 2.8 s once, under the full suite)
+        before = len(reached) == len(ids) and min(reached.values()) >= 3.0
+        reached[session_id] = max(reached.get(session_id, 0.0), record.t_s)
+        if not before and len(reached) == len(ids) and min(reached.values()) >= 3.0:
             topology.replica(victim).proc.kill()
 
     result = asyncio.run(
@@ -184,8 +185,11 @@ def test_a_dead_replica_loses_only_its_own_sessions_which_resume_on_the_survivor
             continue
         errors = [st for st in statuses if st != 200]
         # 502 from nginx, or no answer at all (None, a transport error: seen once with the
-        # cores overloaded; the client takes it for a lost replica, as it takes a 502)
+        # cores overloaded; the client takes it for a lost replica, as it takes a 502),
+        # but only until the session has resumed on the survivor
         assert set(errors) <= {502, None}, errors
+        first_resumed = next((i for i, r in enumerate(s.requests) if r.resumed), len(statuses))
+        assert None not in statuses[first_resumed:], statuses
         assert errors or s.lost or s.recreated, f"{s.session_id}: the loss went unnoticed"
         assert s.resumes >= 1, s.session_id
         after = [r for r in s.requests if r.resumed]
@@ -208,7 +212,7 @@ async def _replay(
     ids: list[str],
     transport: str,
     duration_s: float,
-    on_request: Callable[[], None] | None = None,
+    on_request: Callable[[str, RequestRecord], None] | None = None,
 ) -> ReplayResult:
     plans = [SessionPlan(sid, recording, recording.scenes(5.0, 0.0, duration_s)) for sid in ids]
     PLANS_SCENES.update({p.session_id: p.scenes for p in plans})
