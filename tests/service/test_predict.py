@@ -86,7 +86,9 @@ def test_targets_select_and_gaps_are_flagged(client: TestClient) -> None:
 
 def test_timing_is_the_last_field_of_the_answer(client: TestClient) -> None:
     """bench/service.py reads ``timing`` off the end of each answer without parsing it."""
-    r = client.post("/v1/predict", json=stream_bodies("t")[0])
+    for body in stream_bodies("t"):  # to an answer with objects and their path fragments
+        r = client.post("/v1/predict", json=body)
+    assert r.json()["objects"]
     assert list(r.json())[-1] == "timing"
     tail = r.content[r.content.rindex(b'"timing":') + 9 : -1]
     assert orjson.loads(tail) == r.json()["timing"]
