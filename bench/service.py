@@ -12,7 +12,8 @@ the same requests (``timing`` of the response) as a markdown table, once per
 reference). Of each answer the client reads only the ``timing`` at its end, outside the
 timed span (the first measured answer of each session is parsed whole and checked);
 ``--reads whole`` parses every answer, as the client did until 2026-12-14 05:00 UTC
-(~2-5 ms of the shared cores per answer).
+(orjson on one 0.65 MB answer, in-process: p50 2.7 ms, p90 4.6 ms of the shared cores,
+2026-12-14 05:56 UTC, runs/prof/parse_cost.py).
 
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
@@ -93,8 +94,9 @@ async def run_session(post: Post, sid: str, seconds: float, out: list, whole: bo
 
 def response_timing(content: bytes, check: bool = False) -> dict:
     """The ``timing`` of a /v1/predict answer, read from its end (the server writes it
-    last): parsing the whole 0.65 MB answer took the client ~2-5 ms of the two cores it
-    shares with the server, per request. ``check`` parses it all and compares."""
+    last): parsing the whole 0.65 MB answer took the client 2.7-4.6 ms (p50-p90) of the
+    two cores it shares with the server, per request. ``check`` parses it all and
+    compares."""
     timing = orjson.loads(content[content.rindex(b'"timing":') + 9 : -1])
     if check:
         whole = orjson.loads(content)
@@ -108,10 +110,12 @@ async def measure(port: int, sessions: int, seconds: float, client: str, whole: 
     sids = [f"{client}-{'whole' if whole else 'timing'}-{sessions}-{i}" for i in range(sessions)]
     if client == "raw":
         conns = [RawConnection(*await asyncio.open_connection("127.0.0.1", port)) for _ in sids]
-        pairs = zip(conns, sids, strict=True)
-        await asyncio.gather(*(run_session(c.post, s, seconds, out, whole) for c, s in pairs))
-        for c in conns:
-            c.writer.close()
+        try:
+            pairs = zip(conns, sids, strict=True)
+            await asyncio.gather(*(run_session(c.post, s, seconds, out, whole) for c, s in pairs))
+        finally:
+            for c in conns:
+                c.writer.close()
         return np.array(out)
     limits = httpx.Limits(max_connections=sessions + 2)
     url = f"http://127.0.0.1:{port}"
