@@ -66,7 +66,7 @@ class Predictor:
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
         wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
         session, restarted = self._advance(request, snapshot, session_id, wanted)
-        key = _reuse_key(session, wanted) if session_id is not None else None
+        key = session.reuse_key(wanted) if session_id is not None else None
         hit = session.reusable if key is not None else None
         if hit is not None and hit.key == key:
             inputs = replace(hit.inputs, offset_s=tick_offset_s(session, snapshot))
@@ -156,20 +156,16 @@ class Predictor:
             result = await self.worker.submit(inputs.inputs.to_batch())
             if not all(_within_bounds(a) for a in result.arrays.values()):
                 raise InputError("vehicles", "these inputs are outside what the model can predict")
-        if key is not None and key == _reuse_key(session, list(key[2])):
+        if key is not None and key == session.reuse_key(key[2]):
             session.reusable = Reusable(key, inputs.frames_only(), result)
         return result
 
 
-def _reuse_key(session: Session, wanted: list[VehicleId]) -> ReuseKey:
-    """Equal keys mean equal model inputs: same grid data, tick and targets."""
-    return (session.generation, session.tick, tuple(wanted))
-
-
 def _needs_pass(session: Session, step: SessionStep, wanted: list[VehicleId]) -> bool:
-    """Whether answering after ``step`` takes a forward pass (not a reuse of the last)."""
+    """Whether answering after ``step`` takes a forward pass (not a reuse of the last):
+    the same key :meth:`predict` looks up once the step is committed."""
     last = session.reusable
-    return step.changes_grid or last is None or last.key != _reuse_key(session, wanted)
+    return last is None or last.key != session.reuse_key(wanted, step)
 
 
 # Model outputs beyond this (metres in the target frame, or unitless) are not predictions;

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -57,6 +58,7 @@ class SessionStep:
     rows: dict[tuple[VehicleId, int], np.ndarray]
     stale: list[VehicleId]
     restarted: list[VehicleId]
+    tick: int  # the session's latest grid index once committed
 
     @property
     def changes_grid(self) -> bool:
@@ -96,7 +98,7 @@ class Session:
         # Bumped whenever grid data may change (a tick written, a track dropped or restarted):
         # equal generations at one tick mean equal model inputs, so a prediction can be reused.
         self.generation = 0
-        self.reusable: Reusable | None = None  # see Predictor._prepare
+        self.reusable: Reusable | None = None  # see Predictor.predict
 
     def apply(self, snapshot: Snapshot) -> list[VehicleId]:
         """Advance the session to the snapshot; returns the ids whose track restarted.
@@ -126,7 +128,15 @@ class Session:
             and t - tr.last_t_s > self.config.drop_after_s
         ]
         restarted = [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
-        return SessionStep(t, plans, features, rows, stale, restarted)
+        now = math.floor(t / self.config.sampler.dt_s + EDGE_TOL)
+        tick = now if self.tick is None else max(self.tick, now)
+        return SessionStep(t, plans, features, rows, stale, restarted, tick)
+
+    def reuse_key(self, wanted: Sequence[VehicleId], step: SessionStep | None = None) -> ReuseKey:
+        """The key of the model inputs for ``wanted`` now, or once ``step`` is committed."""
+        if step is None:
+            return (self.generation, self.tick, tuple(wanted))
+        return (self.generation + int(step.changes_grid), step.tick, tuple(wanted))
 
     def commit(self, step: SessionStep) -> list[VehicleId]:
         """Carry out a step :meth:`plan` made on this session as it still is; returns the
@@ -186,8 +196,7 @@ class Session:
             self.tracks[p.vehicle_id] = p.track
         self.features = step.features
         self.last_t_s = t_s
-        now = math.floor(t_s / self.config.sampler.dt_s + EDGE_TOL)
-        self.tick = now if self.tick is None else max(self.tick, now)
+        self.tick = step.tick
         self.snapshots += 1
         for vid in step.stale:
             del self.tracks[vid]

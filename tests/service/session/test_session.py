@@ -176,3 +176,21 @@ def test_vehicles_that_left_are_dropped_after_the_window() -> None:
     assert 3 not in session.tracks
     assert 3 not in session.features.tracked_ids
     assert set(session.tracks) == {0, 1, 2}
+
+
+@pytest.mark.parametrize("hz", [10.0, 7.0, 25.0])
+def test_the_key_a_step_promises_is_the_key_after_its_commit(hz: float) -> None:
+    """The predictor decides on the promised key whether a full queue refuses a snapshot,
+    and looks the kept pass up by the committed one: they must agree, vehicles leaving
+    and joining included."""
+    snaps = highway(n_vehicles=4, seconds=4.0, hz=hz)
+    snaps = [*snaps[:10], *(without(s, 1) for s in snaps[10:25]), *snaps[25:]]
+    session = Session(CONFIG)
+    seen = set()
+    for snap in snaps:
+        step = session.plan(snap)
+        promised = session.reuse_key([0, 1], step)
+        session.commit(step)
+        assert session.reuse_key([0, 1]) == promised
+        seen.add(step.changes_grid)
+    assert seen == {True, False}  # both kinds of snapshot were seen
