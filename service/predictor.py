@@ -175,4 +175,4 @@ _MAX_OUTPUT = 1e9
 
 
 def _within_bounds(values: np.ndarray) -> bool:
-    return bool(np.isfinite(values).all() and (np.abs(values) < _MAX_OUTPUT).all())
+    return bool((np.abs(values) < _MAX_OUTPUT).all())  # False for NaN and inf too
