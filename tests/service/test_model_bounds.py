@@ -28,7 +28,7 @@ class ScaledSigma(nn.Module):
         return out[0], out[1] * self.factor, out[2], out[3], out[4], out[5]
 
 
-@pytest.mark.parametrize("factor", [1e12, float("inf")])
+@pytest.mark.parametrize("factor", [1e12, float("inf"), float("nan")])
 def test_out_of_range_outputs_are_a_clear_4xx(model_dir, model, factor: float) -> None:
     broken = replace(model, module=torch.jit.script(ScaledSigma(model.module, factor)))
     with make_client(model_dir, broken) as client:
