@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import contextlib
-import queue
 from collections.abc import Iterator
+from unittest import mock
 
 import pytest
 from fastapi.testclient import TestClient
@@ -156,15 +156,12 @@ class _Blocking:
 
 @contextlib.contextmanager
 def _full_queue(client: TestClient) -> Iterator[None]:
-    """The inference queue reads as full (a one-slot queue holding a job) meanwhile."""
+    """The inference queue reads as full meanwhile. (Swapping in a jammed queue instead
+    could hand the worker thread its stop marker, were it between two batches.)"""
     worker = client.app.state.predictor.worker  # type: ignore[attr-defined]
-    jammed: queue.Queue = queue.Queue(maxsize=1)
-    jammed.put(None)
-    worker._queue, kept = jammed, worker._queue
-    try:
+    with mock.patch.object(type(worker), "full", new_callable=mock.PropertyMock) as full:
+        full.return_value = True
         yield
-    finally:
-        worker._queue = kept
 
 
 def test_full_queue_leaves_the_session_where_it_was(model_dir, model) -> None:
