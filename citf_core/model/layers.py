@@ -23,17 +23,18 @@ def key_bias(key_ok: Tensor, like: Tensor) -> Tensor:
 
 def linear_rows(x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
     """``functional.linear(x, weight, bias)``: x (..., C_in) -> (..., C_out) as one
-    product over the rows and the bias added in place.
+    product over the 2-D rows.
 
-    On CPU, ``addmm`` copies the bias into every output row before a product that then
-    reads it back; for the models' thousands of narrow token rows that cost about a fifth
-    of a Linear (4,608 x 24 rows, 24 outputs: 92 against 75 us with the separate
-    addition). Other devices fuse the bias into the product: ``functional.linear`` there,
-    and for 1-D inputs."""
-    if x.dim() < 2 or x.device.type != "cpu":
+    The LSTMs' batch-first outputs are strided (time-major underneath), and a Linear on
+    such a 3-D input ran as a batched product per sequence (``bmm``); on 2-D rows it is
+    one copy and one ``addmm``. (``mm`` plus an in-place bias, the CPU path until
+    2026-12-17, was the faster one on the Intel VM of the sessions before and 10-20%
+    slower per product on the AMD EPYC VM of 2026-12-17: ``bench/kernels.py`` times both,
+    docs/performance.md has the A/Bs.)"""
+    if x.dim() < 2:
         return functional.linear(x, weight, bias)
-    rows = torch.mm(x.reshape(-1, x.shape[-1]), weight.t())
-    return rows.add_(bias).unflatten(0, x.shape[:-1])
+    rows = functional.linear(x.reshape(-1, x.shape[-1]), weight, bias)
+    return rows.unflatten(0, x.shape[:-1])
 
 
 class RowLinear(nn.Linear):
