@@ -101,7 +101,7 @@ def attention_bmm(q: Tensor, k: Tensor, v: Tensor, bias: Tensor) -> Tensor:
 
 @torch.jit.script
 def bias_in_place(x: Tensor, w: Tensor, b: Tensor) -> Tensor:
-    """layers.linear_rows on 2-D rows: mm, then the bias added in place."""
+    """mm, then the bias added in place: layers.linear_rows on CPU until 2026-12-17."""
     return torch.mm(x, w.t()).add_(b)
 
 
@@ -202,7 +202,7 @@ def product_rows(rows: int, in_dim: int, out_dim: int, repeats: int) -> list[Row
         f"token product {rows} x {in_dim} -> {out_dim}",
         [
             ("addmm (functional.linear)", lambda: functional.linear(x, w, b)),
-            ("mm + add_ (linear_rows)", lambda: bias_in_place(x, w, b)),
+            ("mm + in-place add_", lambda: bias_in_place(x, w, b)),
         ],
         repeats,
     )
