@@ -1,5 +1,5 @@
 """Kernel floors: the CITF forward pass's costliest operations, each library kernel (the
-reference) against the rewrites a TorchScript model could use instead, in the same run.
+reference) against the rewrites a TorchScript model could use instead, interleaved in one run.
 
     .venv/bin/python bench/kernels.py [--repeats 300] [--targets 16]
 
@@ -20,6 +20,11 @@ import time
 from collections.abc import Callable
 
 import torch
+from model import (
+    matmul_peak_gflops,
+    median_ms,
+    scene_inputs,
+)  # bench/ is on sys.path when run as a script
 from torch import Tensor, nn
 from torch.nn import functional
 
@@ -31,14 +36,7 @@ AGENTS, STEPS = 9, 16
 
 def median_us(fn: Callable[[], object], repeats: int) -> float:
     """Median wall time of ``fn`` in microseconds after a warm-up of a tenth of the runs."""
-    for _ in range(max(10, repeats // 10)):
-        fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times) * 1e6
+    return 1e3 * median_ms(fn, repeats, warmup=max(10, repeats // 10))
 
 
 @torch.jit.script
@@ -119,15 +117,25 @@ Row = tuple[str, str, float, float, float]  # operation, variant, us, ratio, max
 def _compare(
     name: str, variants: list[tuple[str, Callable[[], Tensor]]], repeats: int
 ) -> list[Row]:
-    """Time each variant; the first is the reference for the ratio and the difference."""
-    reference = variants[0][1]()
-    ref_us = 0.0
+    """Time the variants interleaved, one call of each per round (the VM's drift from one
+    minute to the next then moves them alike); the first is the reference: "vs first" is
+    the median of the per-round ratios, and the difference is against its output."""
+    fns = [fn for _, fn in variants]
+    for _ in range(max(10, repeats // 10)):
+        for fn in fns:
+            fn()
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            start = time.perf_counter()
+            fn()
+            times[i].append(time.perf_counter() - start)
+    reference = fns[0]()
     rows: list[Row] = []
-    for label, fn in variants:
-        us = median_us(fn, repeats)
-        ref_us = ref_us or us
+    for (label, fn), own in zip(variants, times, strict=True):
+        ratio = statistics.median(t / r for t, r in zip(own, times[0], strict=True))
         diff = (fn() - reference).abs().max().item()
-        rows.append((name, label, us, us / ref_us, diff))
+        rows.append((name, label, statistics.median(own) * 1e6, ratio, diff))
     return rows
 
 
@@ -142,31 +150,21 @@ def _without_mkldnn(fn: Callable[[], Tensor]) -> Callable[[], Tensor]:
     return run
 
 
-def lstm_rows(sequences: int, in_dim: int, hidden: int, repeats: int) -> list[Row]:
-    lstm = nn.LSTM(in_dim, hidden, batch_first=True)
+def recurrent_rows(kind: str, sequences: int, in_dim: int, hidden: int, repeats: int) -> list[Row]:
+    """``kind`` "LSTM" or "GRU": the library module against its TorchScript loop (and, for
+    the LSTM, ATen's own cell with oneDNN switched off)."""
+    module = (nn.LSTM if kind == "LSTM" else nn.GRU)(in_dim, hidden, batch_first=True)
     x = torch.randn(sequences, STEPS, in_dim)
-    weights = [lstm.weight_ih_l0, lstm.weight_hh_l0, lstm.bias_ih_l0, lstm.bias_hh_l0]
-    name = f"LSTM {sequences} seq x {STEPS} steps, {in_dim} -> {hidden}"
+    w = [module.weight_ih_l0, module.weight_hh_l0, module.bias_ih_l0, module.bias_hh_l0]
+    loop = lstm_loop if kind == "LSTM" else gru_loop
+    variants: list[tuple[str, Callable[[], Tensor]]] = [
+        ("oneDNN (nn.LSTM)" if kind == "LSTM" else "ATen (nn.GRU)", lambda: module(x)[0])
+    ]
+    if kind == "LSTM":  # the GRU has no oneDNN path: ATen's cell is the library's
+        variants.append(("ATen native cell", _without_mkldnn(lambda: module(x)[0])))
+    variants.append(("TorchScript loop", lambda: loop(x, *w)))
     return _compare(
-        name,
-        [
-            ("oneDNN (nn.LSTM)", lambda: lstm(x)[0]),
-            ("ATen native cell", _without_mkldnn(lambda: lstm(x)[0])),
-            ("TorchScript loop", lambda: lstm_loop(x, *weights)),
-        ],
-        repeats,
-    )
-
-
-def gru_rows(sequences: int, in_dim: int, hidden: int, repeats: int) -> list[Row]:
-    gru = nn.GRU(in_dim, hidden, batch_first=True)
-    x = torch.randn(sequences, STEPS, in_dim)
-    weights = [gru.weight_ih_l0, gru.weight_hh_l0, gru.bias_ih_l0, gru.bias_hh_l0]
-    name = f"GRU {sequences} seq x {STEPS} steps, {in_dim} -> {hidden}"
-    return _compare(
-        name,
-        [("ATen (nn.GRU)", lambda: gru(x)[0]), ("TorchScript loop", lambda: gru_loop(x, *weights))],
-        repeats,
+        f"{kind} {sequences} seq x {STEPS} steps, {in_dim} -> {hidden}", variants, repeats
     )
 
 
@@ -208,23 +206,10 @@ def product_rows(rows: int, in_dim: int, out_dim: int, repeats: int) -> list[Row
     )
 
 
-def matmul_peak_gflops() -> float:
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    best = min(median_us(lambda: torch.mm(a, b), 3) for _ in range(5))
-    return 2 * 1024**3 / best / 1e3
-
-
 def operator_calls(targets: int) -> int:
     """aten operator calls one scripted CITF forward makes, nested calls not counted."""
     model = script_model(build_model("citf").eval())
-    g = torch.Generator().manual_seed(0)
-    inputs = (
-        torch.randn(targets, AGENTS, STEPS, 6, generator=g),
-        torch.rand(targets, AGENTS, STEPS, 5, generator=g),
-        torch.rand(targets, AGENTS, STEPS, 18, generator=g),
-        torch.ones(targets, AGENTS, dtype=torch.bool),
-        torch.ones(targets, AGENTS, STEPS, dtype=torch.bool),
-    )
+    inputs = scene_inputs(targets, AGENTS)
     for _ in range(3):
         model(*inputs)
     with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
@@ -253,10 +238,10 @@ def main() -> None:
         per_op = median_us(lambda: hundred_adds(torch.zeros(1)), args.repeats) / 100
         calls = operator_calls(b)
         rows = (
-            lstm_rows(seqs, 2 * c.embed_dim, c.lstm_dim, args.repeats)
-            + lstm_rows(b, c.lean_dim, c.decoder_dim, args.repeats)
-            + lstm_rows(b, c.decoder_dim, c.decoder_dim, args.repeats)
-            + gru_rows(b, c.lean_dim, 2 * c.lean_dim, args.repeats)
+            recurrent_rows("LSTM", seqs, 2 * c.embed_dim, c.lstm_dim, args.repeats)
+            + recurrent_rows("LSTM", b, c.lean_dim, c.decoder_dim, args.repeats)
+            + recurrent_rows("LSTM", b, c.decoder_dim, c.decoder_dim, args.repeats)
+            + recurrent_rows("GRU", b, c.lean_dim, 2 * c.lean_dim, args.repeats)
             + attention_rows(
                 seqs, c.encoder_heads, STEPS, STEPS, c.encoder_dim // c.encoder_heads, args.repeats
             )
