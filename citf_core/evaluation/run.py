@@ -45,7 +45,7 @@ def _configs(summary: dict[str, Any] | None, model: Any) -> tuple[SamplerConfig,
     summary = summary or {}
     config = model_config(model)
     grid = (config.dt_s, config.history_steps, config.future_steps)
-    sampler = SamplerConfig.from_record(summary.get("sampler"), *grid)
+    sampler = SamplerConfig.for_model(summary.get("sampler"), *grid)
     return sampler, FeatureConfig.from_record(summary.get("features"))
 
 

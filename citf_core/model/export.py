@@ -75,11 +75,7 @@ def sampler_config(config: Any, training_summary: dict[str, Any] | None) -> dict
 
     recorded = (training_summary or {}).get("sampler")
     grid = (config.dt_s, config.history_steps, config.future_steps)
-    sampler = SamplerConfig.from_record(recorded, *grid)
-    samples = (sampler.dt_s, sampler.history_steps, sampler.future_steps)
-    if samples != grid:
-        raise ValueError(f"training samples {samples} do not match the model's (dt, H, F)")
-    return sampler.to_dict()
+    return SamplerConfig.for_model(recorded, *grid).to_dict()
 
 
 def script_model(model: nn.Module) -> torch.jit.ScriptModule:

@@ -3,7 +3,9 @@
 It refuses, with a ValueError naming the problem, a directory without a readable manifest
 or model, a manifest whose feature schema version differs from the running code's, and,
 when the caller names the feature configuration it will compute, a manifest recording
-another one: features computed differently from training would be silently wrong.
+another one: features computed differently from training would be silently wrong. So is a
+sampler configuration that is not valid or not on the model's time grid (windows cut
+differently from training).
 Callers that compute what the model asks for read :attr:`ExportedModel.features`.
 """
 
@@ -66,12 +68,7 @@ class ExportedModel:
     def sampler(self) -> SamplerConfig:
         """The sample maker's configuration the model was trained with: the manifest's
         ``sampler_config``; for older manifests the training summary's, else its grid."""
-        from citf_core.sampling.config import SamplerConfig
-
-        m = self.manifest
-        recorded = m.get("sampler_config") or (m.get("training_summary") or {}).get("sampler")
-        grid = float(m["dt_s"]), int(m["history_steps"]), int(m["future_steps"])
-        return SamplerConfig.from_record(recorded, *grid)
+        return manifest_sampler(self.manifest)
 
     @property
     def mode_names(self) -> tuple[str, ...]:
@@ -117,9 +114,35 @@ def read_manifest(path: Path) -> dict[str, Any]:
     return manifest
 
 
+def manifest_sampler(manifest: dict[str, Any]) -> SamplerConfig:
+    """The manifest's ``sampler_config`` (for older manifests the training summary's, else
+    the defaults on its grid); ValueError if it is not valid or not on the model's grid."""
+    from citf_core.sampling.config import SamplerConfig
+
+    summary = manifest.get("training_summary")
+    recorded = manifest.get("sampler_config") or (
+        summary.get("sampler") if isinstance(summary, dict) else None
+    )
+    try:
+        grid = (
+            float(manifest["dt_s"]),
+            int(manifest["history_steps"]),
+            int(manifest["future_steps"]),
+        )
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"manifest dt_s, history_steps and future_steps must be numbers: {exc}"
+        ) from exc
+    try:
+        return SamplerConfig.for_model(recorded, *grid)
+    except ValueError as exc:
+        raise ValueError(f"manifest {exc}") from exc
+
+
 def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | None) -> None:
     """Raise ValueError unless the manifest's features are of the running code's schema, a
-    valid configuration, and (when given) ``feature_config``."""
+    valid configuration, and (when given) ``feature_config``, and its sampler configuration
+    is valid and on the model's grid."""
     if manifest["feature_schema_version"] != FEATURE_SCHEMA_VERSION:
         raise ValueError(
             f"model was exported with feature schema version {manifest['feature_schema_version']}, "
@@ -134,6 +157,7 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
         FeatureConfig.from_record(recorded)
     except (TypeError, ValueError) as exc:  # unknown fields, bad values, other schema
         raise ValueError(f"manifest feature_config is not valid: {exc}") from exc
+    manifest_sampler(manifest)
     if feature_config is None:
         return
     expected = feature_config.to_dict()

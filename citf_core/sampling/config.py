@@ -64,3 +64,24 @@ class SamplerConfig:
         if record:
             return cls(**record)
         return cls(dt_s=dt_s, history_steps=history_steps, future_steps=future_steps)
+
+    @classmethod
+    def for_model(
+        cls, record: Any, dt_s: float, history_steps: int, future_steps: int
+    ) -> SamplerConfig:
+        """:meth:`from_record` for a model on the grid (dt_s, history_steps, future_steps):
+        a ValueError naming the problem for a record that is not a valid configuration (not
+        an object, unknown fields, bad values) or that cuts windows on another grid."""
+        if record and not isinstance(record, dict):
+            raise ValueError(f"sampler configuration must be an object, got {record!r}")
+        try:
+            config = cls.from_record(record, dt_s, history_steps, future_steps)
+        except (TypeError, ValueError) as exc:  # unknown fields, values of the wrong type
+            raise ValueError(f"sampler configuration is not valid: {exc}") from exc
+        grid = (config.dt_s, config.history_steps, config.future_steps)
+        if grid != (dt_s, history_steps, future_steps):
+            raise ValueError(
+                f"sampler configuration (dt_s, history_steps, future_steps) = {grid} is not "
+                f"the model's {(dt_s, history_steps, future_steps)}"
+            )
+        return config

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from citf_cli.main import main
+from citf_core.model import build_model, export_model
 
 
 def test_missing_model_is_a_one_line_error(tmp_path: Path, capsys) -> None:
@@ -20,6 +22,16 @@ def test_corrupt_model_is_a_one_line_error(tmp_path: Path, capsys) -> None:
     assert main(["serve", "--model", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "corrupt manifest" in err
+
+
+def test_off_grid_sampler_config_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    out = export_model(build_model("cv"), tmp_path / "m")
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["sampler_config"]["bogus"] = 1  # failed at app start-up with a traceback before
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["serve", "--model", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "sampler configuration is not valid" in err
 
 
 def test_invalid_setting_is_a_one_line_error(

@@ -21,6 +21,7 @@ from citf_core.model import (
     predict,
     save_checkpoint,
 )
+from citf_core.sampling import SamplerConfig
 
 KINDS = ["citf", "lstm", "cv", "ca"]
 
@@ -95,6 +96,42 @@ def test_loader_refuses_invalid_feature_config(tmp_path: Path) -> None:
     _edit_manifest(out, feature_config={"schema_version": 1, "radius": 3.0})
     with pytest.raises(ValueError, match="feature_config is not valid"):
         load_exported(out)
+
+
+@pytest.mark.parametrize(
+    ("sampler", "message"),
+    [
+        ({"history_steps": 10}, r"\(0\.2, 10, 25\) is not the model's \(0\.2, 16, 25\)"),
+        ({"dt_s": 0.1}, "is not the model's"),
+        ({"bogus": 1}, r"sampler configuration is not valid: .*bogus"),
+        ({"max_neighbors": "eight"}, "sampler configuration is not valid"),
+        ({"max_neighbors": -1}, "max_neighbors must be a positive"),
+        ([1, 2], "must be an object"),
+    ],
+)
+def test_loader_refuses_an_invalid_or_off_grid_sampler_config(
+    tmp_path: Path, sampler: object, message: str
+) -> None:
+    out = _exported(tmp_path)
+    manifest = json.loads((out / "manifest.json").read_text())
+    recorded = dict(manifest["sampler_config"], **sampler) if isinstance(sampler, dict) else sampler
+    _edit_manifest(out, sampler_config=recorded)
+    with pytest.raises(ValueError, match="manifest sampler configuration") as refused:
+        load_exported(out)
+    assert refused.match(message)
+
+
+def test_loader_refuses_a_grid_that_is_not_numbers(tmp_path: Path) -> None:
+    out = _exported(tmp_path)
+    _edit_manifest(out, history_steps="sixteen")
+    with pytest.raises(ValueError, match="must be numbers"):
+        load_exported(out)
+
+
+def test_export_refuses_training_samples_on_another_grid(tmp_path: Path) -> None:
+    summary = {"sampler": SamplerConfig(history_steps=10).to_dict()}
+    with pytest.raises(ValueError, match="is not the model's"):
+        export_model(build_model("cv"), tmp_path / "m", training_summary=summary)
 
 
 def test_export_records_the_training_samples_features(tmp_path: Path) -> None:
