@@ -139,10 +139,21 @@ def manifest_sampler(manifest: dict[str, Any]) -> SamplerConfig:
         raise ValueError(f"manifest {exc}") from exc
 
 
+def _check_modes(n_modes: Any, names: Any) -> None:
+    """ValueError unless ``n_modes`` is a positive int and ``names`` that many strings (the
+    service labels every predicted path by its mode's name)."""
+    if isinstance(n_modes, bool) or not isinstance(n_modes, int) or n_modes < 1:
+        raise ValueError(f"manifest n_modes must be a positive integer, got {n_modes!r}")
+    if not isinstance(names, list) or len(names) != n_modes:
+        raise ValueError(f"manifest mode_names must list n_modes = {n_modes} names, got {names!r}")
+    if not all(isinstance(name, str) for name in names):
+        raise ValueError(f"manifest mode_names must be strings, got {names!r}")
+
+
 def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | None) -> None:
     """Raise ValueError unless the manifest's features are of the running code's schema, a
-    valid configuration, and (when given) ``feature_config``, and its sampler configuration
-    is valid and on the model's grid."""
+    valid configuration, and (when given) ``feature_config``, its sampler configuration is
+    valid and on the model's grid, and it names each of its modes."""
     if manifest["feature_schema_version"] != FEATURE_SCHEMA_VERSION:
         raise ValueError(
             f"model was exported with feature schema version {manifest['feature_schema_version']}, "
@@ -158,6 +169,7 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
     except (TypeError, ValueError) as exc:  # unknown fields, bad values, other schema
         raise ValueError(f"manifest feature_config is not valid: {exc}") from exc
     manifest_sampler(manifest)
+    _check_modes(manifest["n_modes"], manifest["mode_names"])
     if feature_config is None:
         return
     expected = feature_config.to_dict()

@@ -128,6 +128,25 @@ def test_loader_refuses_a_grid_that_is_not_numbers(tmp_path: Path) -> None:
         load_exported(out)
 
 
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"n_modes": 2}, "must list n_modes = 2 names"),  # the cv model names its 1 mode
+        ({"mode_names": [7]}, "must be strings"),
+        ({"mode_names": "most likely"}, "must list n_modes = 1 names"),
+        ({"n_modes": 0, "mode_names": []}, "positive integer"),
+        ({"n_modes": "1"}, "positive integer"),
+    ],
+)
+def test_loader_refuses_modes_the_manifest_does_not_name(
+    tmp_path: Path, changes: dict[str, object], message: str
+) -> None:
+    out = _exported(tmp_path)
+    _edit_manifest(out, **changes)
+    with pytest.raises(ValueError, match=message):
+        load_exported(out)
+
+
 def test_export_refuses_training_samples_on_another_grid(tmp_path: Path) -> None:
     summary = {"sampler": SamplerConfig(history_steps=10).to_dict()}
     with pytest.raises(ValueError, match="is not the model's"):
