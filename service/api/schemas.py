@@ -7,10 +7,13 @@ from typing import Annotated
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, StringConstraints
 
 from service.session import Observation
+from service.session.validate import MAX_ACCEL_MPS2, MAX_SPEED_MPS
 
 Coordinate = Annotated[float, Field(ge=-1e7, le=1e7, description="m, world frame")]
-Speed = Annotated[float, Field(ge=-1e3, le=1e3, description="m/s, world frame")]
-Accel = Annotated[float, Field(ge=-1e3, le=1e3, description="m/s^2, world frame")]
+Speed = Annotated[float, Field(ge=-MAX_SPEED_MPS, le=MAX_SPEED_MPS, description="m/s, world frame")]
+Accel = Annotated[
+    float, Field(ge=-MAX_ACCEL_MPS2, le=MAX_ACCEL_MPS2, description="m/s^2, world frame")
+]
 Heading = Annotated[float, Field(ge=-1e3, le=1e3, description="rad, from the world x axis")]
 Size = Annotated[float, Field(gt=0, le=100, description="m")]
 Time = Annotated[float, Field(ge=0, le=1e10, description="s")]

@@ -83,6 +83,11 @@ def plan_observation(
 def _values_now(obs: Observation, t_s: float, base: VehicleTrack, heading: float) -> np.ndarray:
     """(7,) x, y, vx, vy, ax, ay, unwrapped heading; velocity and acceleration derived as
     backward differences from the last observation when not sent (0 when underivable)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # inf or NaN: validate_derived refuses
+        return _derived(obs, t_s, base, heading)
+
+
+def _derived(obs: Observation, t_s: float, base: VehicleTrack, heading: float) -> np.ndarray:
     pos = np.array([obs.x_m, obs.y_m], dtype=np.float64)
     prev_t = base.last_t_s
     if obs.vx_mps is not None and obs.vy_mps is not None:

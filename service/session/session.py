@@ -23,7 +23,7 @@ from service.session.errors import InputError, StaleTimestampError
 from service.session.observation import Observation, Snapshot, VehicleId, id_order_key
 from service.session.plan import TrackPlan, plan_observation
 from service.session.track import VehicleTrack
-from service.session.validate import validate_snapshot
+from service.session.validate import validate_derived, validate_snapshot
 
 if TYPE_CHECKING:
     from service.inference import InferenceResult
@@ -118,6 +118,7 @@ class Session:
                 "timestamp", f"{t!r} is not after the session's last timestamp {self.last_t_s!r}"
             )
         plans = [self._plan(obs, t) for obs in snapshot.vehicles]
+        validate_derived(snapshot, [p.values_now for p in plans])
         features, rows = self._step_features(plans)
         seen = {p.vehicle_id for p in plans}
         stale = [

@@ -5,9 +5,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 from service.session.errors import InputError, TooLargeError
 from service.session.observation import Observation, Snapshot, VehicleId
 
+# Bounds of sent speeds and accelerations (the API schema's) and of the ones a session
+# derives from consecutive positions or velocities when they are not sent.
+MAX_SPEED_MPS = 1e3
+MAX_ACCEL_MPS2 = 1e3
 _PAIRS = (("vx_mps", "vy_mps", "vx", "vy"), ("ax_mps2", "ay_mps2", "ax", "ay"))
 _NUMBERS = {
     "x_m": "x",
@@ -68,6 +74,36 @@ def _check_numbers(obs: Observation, where: str) -> None:
                 f"{where}.{name_b if getattr(obs, b) is None else name_a}",
                 f"{name_a} and {name_b} must be given together",
             )
+
+
+def validate_derived(
+    snapshot: Snapshot, values_now: Sequence[np.ndarray], prefix: str = ""
+) -> None:
+    """Raise InputError unless the velocity and acceleration a session derives for each
+    vehicle (``values_now[j]``: x, y, vx, vy, ax, ay, heading) are finite and within the
+    bounds of sent ones: two positions microseconds apart, say, imply a speed no vehicle
+    has, and the model would be fed it. The field is the sent number it comes from."""
+    for j, (obs, now) in enumerate(zip(snapshot.vehicles, values_now, strict=True)):
+        where = f"{prefix}vehicles[{j}]"
+        if obs.vx_mps is None and not _within(now[2:4], MAX_SPEED_MPS):
+            raise InputError(
+                f"{where}.x",
+                f"vehicle {obs.vehicle_id!r}: the velocity derived from its last position, "
+                f"({now[2]:.6g}, {now[3]:.6g}) m/s, is beyond {MAX_SPEED_MPS:g} m/s "
+                "(send vx and vy, or positions further apart in time)",
+            )
+        if obs.ax_mps2 is None and not _within(now[4:6], MAX_ACCEL_MPS2):
+            source = "x" if obs.vx_mps is None else "vx"
+            raise InputError(
+                f"{where}.{source}",
+                f"vehicle {obs.vehicle_id!r}: the acceleration derived from its last velocity, "
+                f"({now[4]:.6g}, {now[5]:.6g}) m/s^2, is beyond {MAX_ACCEL_MPS2:g} m/s^2 "
+                "(send ax and ay, or observations further apart in time)",
+            )
+
+
+def _within(pair: np.ndarray, bound: float) -> bool:
+    return bool((np.abs(pair) <= bound).all())  # False for NaN and inf too
 
 
 def validate_targets(targets: Sequence[VehicleId], snapshot: Snapshot) -> list[VehicleId]:

@@ -117,6 +117,22 @@ def state(session: Session) -> tuple[object, ...]:
             TooLargeError,
             "vehicles",
         ),
+        (  # no velocity sent, and a position 1,000 km on: a derived speed of 1e7 m/s
+            lambda s: Snapshot(s.timestamp_s + 0.1, (Observation(0, 1e6, 0.0), *s.vehicles[1:])),
+            InputError,
+            "vehicles[0].x",
+        ),
+        (  # a velocity 900 m/s on and no acceleration sent: a derived 9,000 m/s^2
+            lambda s: Snapshot(
+                s.timestamp_s + 0.1,
+                (
+                    *s.vehicles[:3],
+                    dataclasses.replace(s.vehicles[3], vx_mps=900.0, ax_mps2=None, ay_mps2=None),
+                ),
+            ),
+            InputError,
+            "vehicles[3].vx",
+        ),
     ],
 )
 def test_a_rejected_snapshot_leaves_the_session_unchanged(bad, error, field) -> None:
@@ -157,6 +173,16 @@ def test_velocity_and_acceleration_are_derived_when_absent() -> None:
     assert last[2] == pytest.approx((10.0 + 1.5 + 0.09 - (10.0 + 1.0 + 0.04)) / 0.1)
     assert last[4] == pytest.approx(2.0)
     assert session.tracks[2].last_values[2:6].tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_positions_a_subnormal_time_apart_are_refused_not_an_infinite_speed() -> None:
+    session = replay([Snapshot(0.0, (Observation(1, 0.0, 0.0), Observation(2, 10.0, 0.0)))])
+    before = state(session)
+    later = Snapshot(5e-324, (Observation(1, 1.0, 0.0), Observation(2, 10.0, 0.0)))
+    with pytest.raises(InputError, match="beyond 1000 m/s") as info:
+        session.apply(later)  # accepted before, and then every snapshot failed at its tick
+    assert info.value.field == "vehicles[0].x"
+    assert state(session) == before
 
 
 def test_heading_unwrapping_matches_numpy_over_the_track() -> None:
