@@ -27,7 +27,7 @@ from service.session import (
 )
 from service.session.inputs import tick_offset_s, wanted_targets
 from service.session.replay import history_snapshots
-from service.session.session import Reusable, ReuseKey, SessionStep
+from service.session.session import Reusable, ReuseKey, SessionState, SessionStep
 from service.session.store import SessionStore
 
 
@@ -65,7 +65,7 @@ class Predictor:
         started = time.perf_counter()
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
         wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
-        session, restarted = self._advance(request, snapshot, session_id, wanted)
+        session, restarted, before = self._advance(request, snapshot, session_id, wanted)
         key = session.reuse_key(wanted) if session_id is not None else None
         hit = session.reusable if key is not None else None
         if hit is not None and hit.key == key:
@@ -75,7 +75,11 @@ class Predictor:
         else:
             inputs = target_inputs(session, snapshot, wanted)
             features_s = time.perf_counter() - started
-            result = await self._infer(inputs, session, key)
+            try:
+                result = await self._infer(inputs, session, key)
+            except InputError:
+                self._take_back(session_id, session, before)
+                raise
         self.metrics.feature_seconds.observe(features_s)
         objects = build_objects(inputs, result, restarted, self.model.mode_names, self.config)
         self.metrics.predictions.inc(inputs.size)
@@ -111,25 +115,43 @@ class Predictor:
         snapshot: Snapshot,
         session_id: str | None,
         wanted: list[VehicleId],
-    ) -> tuple[Session, set[object]]:
-        """The session after the snapshot. A full inference queue is refused (503) before
-        anything changes, so that the retry can succeed, unless the answer needs no new
-        forward pass (a kept session between two ticks, for the same targets)."""
+    ) -> tuple[Session, set[object], SessionState | None]:
+        """The session after the snapshot, the ids whose track restarted, and the kept
+        session as it was before (None for a new one). A full inference queue is refused
+        (503) before anything changes, so that the retry can succeed, unless the answer
+        needs no new forward pass (a kept session between two ticks, for the same
+        targets)."""
         existing = self.store.find(session_id) if session_id is not None else None
         if existing is not None:
             step = existing.plan(snapshot)
             if self.worker.full and _needs_pass(existing, step, wanted):
                 raise QueueFullError("inference queue is full")
+            before = existing.saved()
             restarted = existing.commit(step)
             self.store.touch(session_id or "")
-            return existing, set(restarted)
+            return existing, set(restarted), before
         if self.worker.full:
             raise QueueFullError("inference queue is full")
         session = self._from_history(request, snapshot)
         restarted = session.apply(snapshot)
         if session_id is not None:
             self.store.put(session_id, session)
-        return session, set(restarted)
+        return session, set(restarted), None
+
+    def _take_back(
+        self, session_id: str | None, session: Session, before: SessionState | None
+    ) -> None:
+        """Undo a snapshot whose forward pass was refused after all (422): a kept session
+        goes back to ``before`` unless a later snapshot was committed on top of this one
+        during the pass (then there is nothing clean to go back to); a new one leaves the
+        store."""
+        if session_id is None:
+            return
+        if before is None:
+            if self.store.find(session_id) is session:
+                self.store.delete(session_id)
+        elif session.snapshots == before.snapshots + 1:
+            session.restore(before)
 
     def _from_history(self, request: PredictRequest, snapshot: Snapshot) -> Session:
         """A fresh session with the vehicles' histories replayed into it."""

@@ -1,8 +1,9 @@
 """What one observation does to its vehicle's track, computed without mutating anything.
 
-A snapshot is first turned into one :class:`TrackPlan` per vehicle (pure), then the
-session steps the features and commits the plans; a rejected snapshot therefore leaves
-the session exactly as it was.
+A snapshot is first turned into one :class:`TrackPlan` per vehicle (pure: a continuing
+track is planned on a copy), then the session steps the features and commits the plans; a
+rejected snapshot therefore leaves the session exactly as it was, and a committed one
+replaces the session's objects without changing them (:meth:`Session.restore`).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def plan_observation(
 ) -> TrackPlan:
     """The plan of one observation; ``scene_tick`` is the session's last stepped grid index."""
     restart = track is None or track.last_t_s is None or t_s - track.last_t_s > max_gap_s
-    base = VehicleTrack(history_steps) if restart or track is None else track
+    base = VehicleTrack(history_steps) if restart or track is None else track.copy()
     heading_raw = math.nan if obs.heading_rad is None else float(obs.heading_rad)
     unwrapped, correction = base.unwrap_heading(heading_raw)
     now = _values_now(obs, t_s, base, unwrapped)

@@ -68,6 +68,19 @@ class SessionStep:
 
 
 @dataclass(frozen=True)
+class SessionState:
+    """What :meth:`Session.commit` replaces (:meth:`Session.saved`)."""
+
+    tracks: dict[VehicleId, VehicleTrack]
+    features: IncrementalFeatures
+    last_t_s: float | None
+    tick: int | None
+    snapshots: int
+    generation: int
+    reusable: Reusable | None
+
+
+@dataclass(frozen=True)
 class SessionConfig:
     """Sampler and feature configuration (from the model's manifest) and gap policy.
 
@@ -129,6 +142,9 @@ class Session:
             and t - tr.last_t_s > self.config.drop_after_s
         ]
         restarted = [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
+        if stale:
+            features = copy.deepcopy(features) if features is self.features else features
+            features.forget(stale)
         now = math.floor(t / self.config.sampler.dt_s + EDGE_TOL)
         tick = now if self.tick is None else max(self.tick, now)
         return SessionStep(t, plans, features, rows, stale, restarted, tick)
@@ -144,6 +160,27 @@ class Session:
         ids whose track restarted."""
         self._commit(step)
         return step.restarted
+
+    def saved(self) -> SessionState:
+        """The session as it is, to go back to with :meth:`restore`: committing a step
+        replaces these objects and changes none of them, so keeping them is enough."""
+        return SessionState(
+            dict(self.tracks),
+            self.features,
+            self.last_t_s,
+            self.tick,
+            self.snapshots,
+            self.generation,
+            self.reusable,
+        )
+
+    def restore(self, state: SessionState) -> None:
+        """Go back to a :meth:`saved` state (a snapshot accepted, then refused after all)."""
+        self.tracks = dict(state.tracks)
+        self.features = state.features
+        self.last_t_s, self.tick = state.last_t_s, state.tick
+        self.snapshots, self.generation = state.snapshots, state.generation
+        self.reusable = state.reusable
 
     def _plan(self, obs: Observation, t_s: float) -> TrackPlan:
         sampler = self.config.sampler
@@ -201,7 +238,6 @@ class Session:
         self.snapshots += 1
         for vid in step.stale:
             del self.tracks[vid]
-        self.features.forget(step.stale)
         if step.changes_grid:
             self.generation += 1  # conservative: a restart or a new vehicle counts too
 

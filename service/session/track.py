@@ -8,6 +8,8 @@ numbers the offline pipeline gets from the whole track.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from citf_core.batch import N_BEHAVIOUR, N_SAFETY
@@ -37,6 +39,14 @@ class VehicleTrack:
         self.heading_correction_rad = 0.0
         self.last_tick: int | None = None  # last grid index emitted for this track
         self.velocity_known = False  # sent, or derivable from an earlier observation
+
+    def copy(self) -> VehicleTrack:
+        """An independent copy: a plan writes into it, the session's own stays as it was."""
+        twin = copy.copy(self)
+        twin.tick, twin.values = self.tick.copy(), self.values.copy()
+        twin.features, twin.interpolated = self.features.copy(), self.interpolated.copy()
+        twin.last_values = self.last_values.copy()
+        return twin
 
     def write(self, k: int, values: np.ndarray, features: np.ndarray, interpolated: bool) -> None:
         """Store grid step k: values (7,), features (23,)."""

@@ -37,3 +37,41 @@ def test_out_of_range_outputs_are_a_clear_4xx(model_dir, model, factor: float) -
     assert refused, "some snapshot must have reached the model"
     assert all(r.status_code == 422 for r in refused)
     assert "outside what the model can predict" in refused[0].json()["error"]["message"]
+
+
+def test_a_refused_pass_takes_the_snapshot_back(client, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The snapshot is committed before its forward pass; a pass refused (422) must leave
+    the session as it was, so the answers after it equal a session that never had it."""
+    import service.predictor
+
+    refuse = {"now": False}
+    within = service.predictor._within_bounds
+    monkeypatch.setattr(
+        service.predictor, "_within_bounds", lambda a: not refuse["now"] and within(a)
+    )
+    bodies = {sid: stream_bodies(sid, seconds=4.4) for sid in ("bad", "ctrl")}
+    for body in bodies["bad"][:37]:
+        refuse["now"] = body["timestamp"] == 3.6  # a tick: the pass runs
+        answer = client.post("/v1/predict", json=body)
+        assert answer.status_code == (422 if refuse["now"] else 200)
+    refuse["now"] = False
+    for body in bodies["ctrl"][:36]:
+        assert client.post("/v1/predict", json=body).status_code == 200
+    state = client.get("/v1/sessions/bad").json()
+    assert state == {**client.get("/v1/sessions/ctrl").json(), "session_id": "bad"}
+    for bad, ctrl in zip(bodies["bad"][37:], bodies["ctrl"][37:], strict=True):
+        a, b = client.post("/v1/predict", json=bad).json(), client.post("/v1/predict", json=ctrl)
+        assert a["objects"] == b.json()["objects"] and a["objects"]
+    refuse["now"] = True  # a new session's first answer refused: no session is kept
+    history = {**bodies["bad"][36], "session_id": "fresh"}
+    history["vehicles"] = [
+        {**v, "history": [{"t": b["timestamp"], **_motion(b, v["id"])} for b in bodies["bad"][:36]]}
+        for v in history["vehicles"]
+    ]
+    assert client.post("/v1/predict", json=history).status_code == 422
+    assert client.get("/v1/sessions/fresh").status_code == 404
+
+
+def _motion(body: dict, vehicle_id: int) -> dict:
+    (v,) = [v for v in body["vehicles"] if v["id"] == vehicle_id]
+    return {k: v[k] for k in ("x", "y", "vx", "vy")}
