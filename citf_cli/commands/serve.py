@@ -65,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
         host=settings.host,
         port=settings.port,
         log_level=settings.log_level,
-        ws_max_size=settings.max_body_bytes,
+        # twice the limit: a message over it gets the in-band 413 and the socket stays
+        # open; only one over twice the limit is cut by uvicorn (close code 1009)
+        ws_max_size=2 * settings.max_body_bytes,
     )
     return 0

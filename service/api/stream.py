@@ -2,13 +2,16 @@
 
 A bad message gets ``{"error": {...}, "status": N}`` (the HTTP status it would have had)
 and the connection stays open; the session lives in the store, so it survives a
-reconnect.
+reconnect. Text and binary frames both carry UTF-8 JSON. A ``session_id`` that POST would
+refuse gets the same error in-band, then the socket is closed (1008: policy violation).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from service.api.errors import error_body, validation_body
 from service.api.json import dumps
@@ -20,26 +23,49 @@ from service.session import InputError, TooLargeError
 router = APIRouter()
 
 
+_SESSION_ID: TypeAdapter[str] = TypeAdapter(SessionId)
+POLICY_VIOLATION = 1008
+
+
 @router.websocket("/v1/stream")
-async def stream(websocket: WebSocket, session_id: SessionId = Query(...)) -> None:  # noqa: B008
+async def stream(websocket: WebSocket, session_id: str = Query(...)) -> None:
     await websocket.accept()
     predictor: Predictor = websocket.app.state.predictor
+    try:
+        _SESSION_ID.validate_python(session_id)
+    except ValidationError as exc:  # the query is not validated for WebSockets by FastAPI
+        body = error_body("invalid_input", "session_id", str(exc.errors()[0]["msg"]))
+        await websocket.send_text(_refusal(predictor, body, 422))
+        await websocket.close(POLICY_VIOLATION, "invalid session_id")
+        return
     limit = websocket.app.state.settings.max_body_bytes
     try:
         while True:
-            text = await websocket.receive_text()
-            await websocket.send_text(await _answer(predictor, session_id, text, limit))
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            data = message.get("text")
+            if data is None:
+                data = message.get("bytes") or b""
+            await websocket.send_text(await _answer(predictor, session_id, data, limit))
     except WebSocketDisconnect:
         return
 
 
-async def _answer(predictor: Predictor, session_id: str, text: str, limit: int) -> str:
+async def _answer(predictor: Predictor, session_id: str, data: str | bytes, limit: int) -> str:
+    """The answer to one text or binary message (UTF-8 JSON)."""
     metrics = predictor.metrics
     metrics.requests.labels(route="/v1/stream").inc()
     try:
-        if len(text.encode()) > limit:
+        size = len(data) if isinstance(data, bytes) else len(data.encode())
+        if size > limit:
             raise TooLargeError("body", f"message larger than {limit} bytes")
-        request = PredictRequest.model_validate_json(text)
+        request = PredictRequest.model_validate_json(data)
+        if request.session_id not in (None, session_id):
+            raise InputError(
+                "session_id",
+                f"{request.session_id!r} is not this stream's session_id {session_id!r}",
+            )
         return dumps(await predictor.predict(request, session_id))
     except ValidationError as exc:
         body, status = validation_body(exc), 422
@@ -47,5 +73,9 @@ async def _answer(predictor: Predictor, session_id: str, text: str, limit: int) 
         body, status = error_body(exc.kind, exc.field, exc.message), exc.status
     except QueueFullError:
         body, status = error_body("overloaded", "body", "inference queue is full; retry"), 503
-    metrics.errors.labels(kind=body["error"]["kind"]).inc()
+    return _refusal(predictor, body, status)
+
+
+def _refusal(predictor: Predictor, body: dict[str, Any], status: int) -> str:
+    predictor.metrics.errors.labels(kind=body["error"]["kind"]).inc()
     return dumps({**body, "status": status})
