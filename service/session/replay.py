@@ -28,7 +28,8 @@ def history_snapshots(
 ) -> list[Snapshot]:
     """Snapshots before ``snapshot`` rebuilt from ``histories[j]`` of ``vehicles[j]``.
 
-    Each history must be strictly time-ordered and before the snapshot's timestamp.
+    Each history must be strictly time-ordered and before the snapshot's timestamp, and
+    all of them together hold at most ``max_points`` distinct times (TooLargeError, 413).
     """
     tracks: list[list[Timed]] = []
     for j, (obs, hist) in enumerate(zip(snapshot.vehicles, histories, strict=True)):
@@ -36,6 +37,13 @@ def history_snapshots(
         tracks.append([*hist, (snapshot.timestamp_s, obs)])
     stamps = [np.array([t for t, _ in track]) for track in tracks]  # once, not per time
     times = sorted({t for track in tracks for t, _ in track[:-1]})
+    if len(times) > max_points:  # each is a snapshot to replay: 50 vehicles at 200 times
+        # of their own took 19 s of the event loop
+        raise TooLargeError(
+            "vehicles.history",
+            f"{len(times)} distinct times across the vehicles' histories, at most "
+            f"{max_points}: send the histories at shared times (the sensor's frames)",
+        )
     out = []
     for t in times:
         found = (_at(track, ts, t) for track, ts in zip(tracks, stamps, strict=True))

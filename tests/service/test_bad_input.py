@@ -188,3 +188,24 @@ def test_full_queue_still_answers_between_ticks_from_the_last_pass(model_dir, mo
             assert r.status_code == 200 and r.json()["objects"]
             assert r.json()["timing"]["inference_ms"] == 0.0
             assert client.get("/v1/sessions/r").json()["last_timestamp"] == 3.3
+
+
+def test_histories_at_too_many_distinct_times_are_413(model_dir, model) -> None:
+    """Each distinct history time is a snapshot to replay on the event loop: staggered
+    times per vehicle (50 x 200 took 19 s) are refused; shared times are not."""
+    from tests.service.conftest import make_client
+
+    with make_client(model_dir, model, max_history_points=40) as client:
+        request = body(session_id=None, timestamp=3.2, vehicles=vehicles(3.2))
+        for v in request["vehicles"]:  # 5 vehicles x 10 points at times of their own
+            v["history"] = [
+                {"t": f / 10 + v["id"] * 1e-3, **{k: vehicles(f / 10)[v["id"]][k] for k in "xy"}}
+                for f in range(22, 32)
+            ]
+        refused = client.post("/v1/predict", json=request)
+        assert refused.status_code == 413
+        assert refused.json()["error"]["field"] == "vehicles.history"
+        for v in request["vehicles"]:  # the same points at shared times: 10 times
+            for f, point in zip(range(22, 32), v["history"], strict=True):
+                point["t"] = f / 10
+        assert client.post("/v1/predict", json=request).status_code == 200
