@@ -65,6 +65,25 @@ def _recordings(paths: list[Path], segment_m: float | None) -> Iterator[tuple[st
             raise CliError(f"{path}: the table has no rows")
 
 
+def _check_replaceable(out: Path, inputs: list[Path]) -> None:
+    """CliError unless ``out`` may be replaced by a new samples directory: absent, empty, or
+    a samples directory itself (it has a manifest.json), and holding none of the inputs."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise CliError(f"--out {out} is a file, not a samples directory")
+    if (out / "manifest.json").is_file() or not any(out.iterdir()):
+        resolved = out.resolve()
+        inside = [p for p in inputs if resolved in p.resolve().parents]
+        if inside:
+            raise CliError(f"input {inside[0]} lies inside --out {out}, which would be replaced")
+        return
+    raise CliError(
+        f"--out {out} exists and is not a samples directory (no manifest.json); "
+        "refusing to replace it"
+    )
+
+
 def run_samples(args: argparse.Namespace) -> int:
     """Handler of ``citf data samples``."""
     from tqdm import tqdm
@@ -84,6 +103,7 @@ def run_samples(args: argparse.Namespace) -> int:
     for path in args.inputs:
         if not path.is_file():
             raise CliError(f"{path}: no such file")
+    _check_replaceable(args.out, args.inputs)
     try:
         sampler = SamplerConfig(max_neighbors=args.max_neighbors)
         rule = SplitRule(
@@ -115,6 +135,12 @@ def run_samples(args: argparse.Namespace) -> int:
     finally:
         if not (partial / "manifest.json").exists():
             shutil.rmtree(partial, ignore_errors=True)
+    if not sum(manifest["counts"].values()):
+        shutil.rmtree(partial, ignore_errors=True)
+        raise CliError(
+            "no samples: no track of the inputs has a full history and future "
+            f"at --stride {args.stride}; {args.out} was not written"
+        )
     shutil.rmtree(args.out, ignore_errors=True)
     partial.rename(args.out)
     counts = ", ".join(f"{k} {v}" for k, v in manifest["counts"].items())

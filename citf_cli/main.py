@@ -5,7 +5,9 @@ Each subcommand lives in its own module under :mod:`citf_cli.commands` and expos
 Heavy imports (torch, pandas, fastapi) happen inside the command's handler, so
 ``citf --help`` stays fast.
 
-Errors a user can fix raise :class:`CliError`: one line on stderr, exit code 2.
+Errors a user can fix raise :class:`CliError`: one line on stderr, exit code 2; so are
+the errors of the files the user named (``FILE_ERRORS``: missing or misplaced paths,
+truncated archives, XML that does not parse), wherever they are raised.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from citf_cli import commands
-from citf_cli.errors import CliError, one_line
+from citf_cli.errors import FILE_ERRORS, CliError, one_line
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,6 +44,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         code = args.handler(args)
     except CliError as exc:  # one line whatever the message holds (paths, nested errors)
         print(f"citf {args.command}: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except FILE_ERRORS as exc:  # a path or file the user gave, wherever it was read
+        print(f"citf {args.command}: error: {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"citf {args.command}: interrupted", file=sys.stderr)

@@ -133,3 +133,35 @@ def test_real_us101_scenes_split_by_scene_number(tmp_path: Path) -> None:
     assert set(test.recording) == {files[-1].stem}
     kin = test.tensors["kinematics"].numpy()
     assert np.isfinite(kin).all() and np.abs(kin[:, 0, -1, :2]).max() < 1e-4  # target at origin
+
+
+def test_out_is_replaced_only_when_it_is_a_samples_directory_without_the_inputs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    table = _write(tmp_path)
+    good = tmp_path / "good"
+    assert main(["data", "samples", str(table), "--out", str(good)]) == 0
+    kept = sorted(p.name for p in good.iterdir())
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    inside = tmp_path / "holds-input"
+    inside.mkdir()
+    moved = inside / table.name
+    moved.write_bytes(table.read_bytes())
+    (inside / "manifest.json").write_text("{}")
+    one_row = tmp_path / "one.csv"
+    _table("r").iloc[:1].to_csv(one_row, index=False)
+    for args, message in [
+        ([str(table), "--out", str(other)], "not a samples directory"),
+        ([str(moved), "--out", str(inside)], "lies inside --out"),
+        ([str(table), "--out", str(table)], "is a file"),
+        ([str(one_row), "--out", str(good)], "no samples"),  # wrote 0 over good samples
+        ([str(table), "--out", str(good), "--stride", "100000"], "no samples"),
+    ]:
+        capsys.readouterr()
+        assert main(["data", "samples", *args]) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err, err
+    assert (other / "notes.txt").read_text() == "mine" and moved.is_file()
+    assert sorted(p.name for p in good.iterdir()) == kept

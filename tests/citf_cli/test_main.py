@@ -38,3 +38,17 @@ def test_a_message_across_lines_is_printed_on_one(
     assert main(["export", str(missing), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("citf export: error: "), err
+
+
+def test_file_system_and_corrupt_file_errors_are_one_line(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    table = tmp_path / "t.csv"
+    table.write_text("t,vehicle_id,x,y,vx,vy,ax,ay\n0,1,0,0,1,0,0,0\n0.1,1,0.1,0,1,0,0,0\n")
+    for argv in (
+        ["features", str(table), "--out", str(tmp_path)],  # a directory: IsADirectoryError
+        ["export", "--untrained", "--out", str(table)],  # a file: FileExistsError
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith(f"citf {argv[0]}: error: "), err
