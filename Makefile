@@ -50,8 +50,8 @@ RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
 VAL_GROUPS := 3,6,12
 TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
-TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0
-TUNE_ARGS := --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
+TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0 --force
+TUNE_ARGS := --force --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
 	--config configs/finetune-us101.json --time-budget-min 8 --threads 1 --seed 0
 CANDIDATES := ft us101 us101-s1 us101-s2
 BEST_OF = $(BIN)/python -c "import json,sys; r=sys.argv[1:]; \
@@ -107,7 +107,7 @@ seed-check: setup
 
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
 # one small budget for every run (4 min, one thread, US-101 training scenes only).
-ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 4 --threads 1 --seed 0
+ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 4 --threads 1 --seed 0 --force
 .PHONY: ablations
 ablations: setup
 	for v in A B C D E F; do \

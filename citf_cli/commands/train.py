@@ -45,8 +45,30 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--threads", type=int, default=None, help="torch threads (0 = torch default)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR/state.pt")
+    p.add_argument(
+        "--force", action="store_true", help="replace the run a non-empty --out folder holds"
+    )
     p.add_argument("--init", type=Path, default=None, help="start from this checkpoint (fine-tune)")
     p.set_defaults(handler=run)
+
+
+RUN_FILES = ("state.pt", "last.pt", "best.pt", "metrics.csv", "summary.json")
+
+
+def _clear_run(out: Path, force: bool) -> None:
+    """A fresh run may go into ``out`` only if it holds no run (its checkpoints would be
+    replaced and its metrics.csv appended to, two models' epochs in one file), or with
+    ``--force``, which removes that run's files first."""
+    held = [name for name in RUN_FILES if (out / name).exists()]
+    if not held:
+        return
+    if not force:
+        raise ValueError(
+            f"--out {out} already holds a training run ({', '.join(held)}): continue it with "
+            "--resume, replace it with --force, or give another folder"
+        )
+    for name in held:
+        (out / name).unlink()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
         )
         if args.resume and not (args.out / "state.pt").exists():
             raise ValueError(f"--resume: no {args.out / 'state.pt'} to resume from")
+        if not args.resume:
+            _clear_run(args.out, args.force)
         summary = train_run(
             args.data, args.val_data or args.data, args.out, cfg, model_config, args.resume,
             args.init,

@@ -102,3 +102,22 @@ def test_evaluate_rejects_bad_options(
         == 2
     )
     assert all("Traceback" not in line for line in capsys.readouterr().err.splitlines())
+
+
+def test_a_run_folder_is_replaced_only_with_force(
+    samples_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    args = ["train", "--data", str(samples_dir), "--threads", "1", "--epochs", "1"]
+    args += ["--out", str(out), "--config", str(_config(tmp_path))]
+    assert main(args) == 0
+    rows = (out / "metrics.csv").read_text().splitlines()
+    best = (out / "best.pt").read_bytes()
+    capsys.readouterr()
+    assert main([*args, "--seed", "3"]) == 2  # replaced best.pt and appended its rows
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "already holds a training run" in err, err
+    assert (out / "best.pt").read_bytes() == best
+    assert main([*args, "--seed", "3", "--force"]) == 0
+    assert len((out / "metrics.csv").read_text().splitlines()) == len(rows)  # not appended
+    assert json.loads((out / "summary.json").read_text())["train_config"]["seed"] == 3
