@@ -4,19 +4,22 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StringConstraints
 
 from service.session import Observation
 from service.session.validate import MAX_ACCEL_MPS2, MAX_SPEED_MPS
 
-Coordinate = Annotated[float, Field(ge=-1e7, le=1e7, description="m, world frame")]
-Speed = Annotated[float, Field(ge=-MAX_SPEED_MPS, le=MAX_SPEED_MPS, description="m/s, world frame")]
-Accel = Annotated[
-    float, Field(ge=-MAX_ACCEL_MPS2, le=MAX_ACCEL_MPS2, description="m/s^2, world frame")
+Coordinate = Annotated[StrictFloat, Field(ge=-1e7, le=1e7, description="m, world frame")]
+Speed = Annotated[
+    StrictFloat, Field(ge=-MAX_SPEED_MPS, le=MAX_SPEED_MPS, description="m/s, world frame")
 ]
-Heading = Annotated[float, Field(ge=-1e3, le=1e3, description="rad, from the world x axis")]
-Size = Annotated[float, Field(gt=0, le=100, description="m")]
-Time = Annotated[float, Field(ge=0, le=1e10, description="s")]
+Accel = Annotated[
+    StrictFloat, Field(ge=-MAX_ACCEL_MPS2, le=MAX_ACCEL_MPS2, description="m/s^2, world frame")
+]
+Heading = Annotated[StrictFloat, Field(ge=-1e3, le=1e3, description="rad, from the world x axis")]
+Size = Annotated[StrictFloat, Field(gt=0, le=100, description="m")]
+Time = Annotated[StrictFloat, Field(ge=0, le=1e10, description="s")]
+# StrictFloat: JSON integers are numbers too, but strings ("5") and booleans are refused
 # Integer ids are bounded to int64: what the JSON encoder and the feature arrays hold.
 VehicleKey = (
     Annotated[StrictInt, Field(ge=-(2**63), le=2**63 - 1)]

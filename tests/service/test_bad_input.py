@@ -54,6 +54,10 @@ CASES = [
     ("malformed json", '{"timestamp": 1, "vehicles": [', 422, "body"),
     ("id beyond int64", body(vehicles=[{"id": -(2**63) - 1, "x": 0.0, "y": 0.0}]), 422,
      "vehicles[0].id"),
+    ("number as a string", body(vehicles=[{"id": 1, "x": "5", "y": 0}]), 422, "vehicles[0].x"),
+    ("boolean timestamp", body(timestamp=True), 422, "timestamp"),
+    ("boolean speed", body(vehicles=[{"id": 1, "x": 0, "y": 0, "vx": True, "vy": 0}]), 422,
+     "vehicles[0].vx"),
 ]  # fmt: skip
 
 
