@@ -12,13 +12,14 @@ import torch
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException
 
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
 from citf_core.runtime import limit_blas_threads
 from service.api import routes, stream
-from service.api.errors import error_body, on_input_error, on_validation_error
+from service.api.errors import error_body, on_http_error, on_input_error, on_validation_error
 from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
 from service.inference import InferenceWorker, QueueFullError
 from service.metrics import ServiceMetrics
@@ -64,6 +65,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     app.include_router(routes.router)
     app.include_router(stream.router)
     app.add_exception_handler(RequestValidationError, on_validation_error)
+    app.add_exception_handler(HTTPException, on_http_error)
     app.add_exception_handler(InputError, on_input_error)
     app.add_exception_handler(QueueFullError, _on_queue_full)
     app.add_middleware(RequestMetrics, metrics=metrics)

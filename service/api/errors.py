@@ -8,6 +8,7 @@ from fastapi import Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from pydantic import ValidationError
+from starlette.exceptions import HTTPException
 
 from service.session import InputError
 
@@ -58,6 +59,28 @@ async def on_input_error(request: Request, exc: Exception) -> JSONResponse:
     headers = {"Retry-After": "1"} if exc.status == 429 else None
     return JSONResponse(
         error_body(exc.kind, exc.field, exc.message), status_code=exc.status, headers=headers
+    )
+
+
+# Starlette's own refusals (routing, a body it cannot read) in the same error body
+_HTTP_ERRORS = {
+    400: ("malformed_json", "body"),
+    404: ("not_found", "path"),
+    405: ("method_not_allowed", "method"),
+}
+
+
+async def on_http_error(request: Request, exc: Exception) -> JSONResponse:
+    """A Starlette HTTPException (404 for an unknown path, 405, 400 for a body that cannot
+    be read: not UTF-8, compressed) as ``{"error": {...}}``, its status and headers kept."""
+    assert isinstance(exc, HTTPException)
+    kind, field = _HTTP_ERRORS.get(exc.status_code, ("http_error", "request"))
+    message = {404: f"no route {request.url.path}", 405: f"{request.method} is not allowed here"}
+    _count(request, kind)
+    return JSONResponse(
+        error_body(kind, field, message.get(exc.status_code, str(exc.detail))),
+        status_code=exc.status_code,
+        headers=exc.headers,
     )
 
 

@@ -213,3 +213,24 @@ def test_histories_at_too_many_distinct_times_are_413(model_dir, model) -> None:
             for f, point in zip(range(22, 32), v["history"], strict=True):
                 point["t"] = f / 10
         assert client.post("/v1/predict", json=request).status_code == 200
+
+
+def test_routing_and_unreadable_bodies_answer_in_the_error_contract(client) -> None:
+    bad_utf8 = b'{"timestamp": 1.0, "vehicles": [{"id": "\xff", "x": 0, "y": 0}]}'
+    for response, status, field in [
+        (client.get("/v1/nowhere"), 404, "path"),
+        (client.get("/v1/predict"), 405, "method"),
+        (client.post("/v1/predict", content=bad_utf8, headers=JSON), 400, "body"),
+        (
+            client.post("/v1/predict", content=b"\x1f\x8b garbage",
+                        headers={**JSON, "content-encoding": "gzip"}),
+            400, "body",
+        ),
+    ]:  # fmt: skip
+        assert response.status_code == status
+        error = response.json()["error"]
+        assert error["field"] == field and error["message"].startswith(f"{field}: "), error
+    assert client.get("/v1/predict").headers["allow"] == "POST"
+
+
+JSON = {"content-type": "application/json"}
