@@ -20,6 +20,9 @@ FORMATS = ("ngsim", "highd", "commonroad", "sumo")
 TABLE_SUFFIXES = (".parquet", ".csv")
 
 
+MAX_HZ = 1000.0  # resampling rate; 1e9 Hz took 22 GB before the kernel killed it
+
+
 def register(subparsers: Any) -> None:
     """Add ``data`` and its sub-subcommands to the top-level parser."""
     parser = subparsers.add_parser(
@@ -56,8 +59,8 @@ def _run_convert(args: argparse.Namespace) -> int:
     if not args.input.exists():
         raise CliError(f"input not found: {args.input}")
     _check_table_path(args.out)
-    if args.hz is not None and not args.hz > 0:
-        raise CliError(f"--hz must be positive, got {args.hz}")
+    if args.hz is not None and not 0 < args.hz <= MAX_HZ:
+        raise CliError(f"--hz must be positive and at most {MAX_HZ:g}, got {args.hz}")
     from tqdm import tqdm
 
     from citf_core.data.resample import resample_track_table

@@ -47,6 +47,10 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--drop-frames must be one of {DROP_CHOICES}, got {args.drop_frames}")
     if not args.data.exists():
         raise CliError(f"{args.data}: no such file or folder")
+    if args.stride < 1:
+        raise CliError(f"--stride must be at least 1, got {args.stride}")
+    if args.json.is_dir() or not args.json.parent.is_dir():  # found after the whole run
+        raise CliError(f"--json {args.json}: not a file in an existing folder")
     limit_blas_threads(1)
     try:
         model = load_any_model(args.model)

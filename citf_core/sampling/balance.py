@@ -12,6 +12,7 @@ is closest, in total variation, to that of the remaining (training) groups.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +60,9 @@ def _distribution(counts: np.ndarray) -> np.ndarray:
     return counts / max(int(counts.sum()), 1)
 
 
+MAX_SETS = 2_000_000  # group sets balanced_groups tries (each a sum of a few count rows)
+
+
 def balanced_groups(
     counts: Mapping[str, np.ndarray],
     exclude: Iterable[str] = (),
@@ -71,6 +75,12 @@ def balanced_groups(
         raise ValueError("need 0 < min_share <= max_share < 1")
     excluded = set(exclude)
     candidates = sorted((g for g in counts if g not in excluded), key=_sort_key)
+    sets = sum(math.comb(len(candidates), k) for k in range(1, max_groups + 1))
+    if sets > MAX_SETS:
+        raise ValueError(
+            f"at most {max_groups} of {len(candidates)} groups is {sets:,} sets to try, "
+            f"more than {MAX_SETS:,}: allow fewer groups"
+        )
     total = sum((counts[g] for g in candidates), np.zeros(N_CLASSES, np.int64))
     best: GroupChoice | None = None
     for k in range(1, max_groups + 1):

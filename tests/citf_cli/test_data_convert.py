@@ -81,12 +81,17 @@ def bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], str]]:
                            "--out must end in"),
         "too short": (["--format", "ngsim", str(ngsim_csv(tmp_path / "s.csv", range(2))),
                        "--out", out], "no track with 3 or more samples"),
+        "rate too high": (["--format", "ngsim", str(good), "--out", out, "--hz", "1e9"],
+                          "--hz must be positive and at most"),  # 22 GB, then killed
+        "infinite rate": (["--format", "ngsim", str(good), "--out", out, "--hz", "inf"],
+                          "--hz must be positive and at most"),
     }  # fmt: skip
 
 
 @pytest.mark.parametrize(
     "case", ["unknown format", "missing input", "empty file", "wrong columns",
-             "time backwards", "repeated time", "bad out suffix", "too short"],
+             "time backwards", "repeated time", "bad out suffix", "too short",
+             "rate too high", "infinite rate"],
 )  # fmt: skip
 def test_bad_input_is_one_line_exit_2_and_no_output(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], case: str

@@ -26,12 +26,13 @@ def test_prints_the_balanced_groups(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--group-regex", "("], "not a regular expression"),
         (["--group-regex", r"(\d+)", "--max-groups", "0"], "--max-groups"),
         (["--group-regex", r"(\d+)", "--min-share", "0.9", "--max-share", "0.95"], "no set"),
+        (["--group-regex", r"(\d+)", "--max-groups", "1000000"], "allow fewer groups"),
     ],
 )
 def test_bad_input_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str
 ) -> None:
-    write_labels(tmp_path, {"1": (400, 100), "2": (100, 0)})
+    write_labels(tmp_path, {str(g): (400 - g, 100) for g in range(1, 41)})  # 2^40 sets
     assert main(["data", "val-groups", str(tmp_path), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1

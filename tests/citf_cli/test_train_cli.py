@@ -87,6 +87,10 @@ def test_evaluate_rejects_bad_options(
     assert main([*base, "--data", str(samples_dir), "--drop-frames", "4"]) == 2
     assert main([*base, "--data", str(tmp_path / "nope")]) == 2
     assert main([*base, "--data", str(samples_dir), "--format", "xml"]) == 2
+    assert main([*base, "--data", str(samples_dir), "--stride", "0"]) == 2  # ZeroDivisionError
+    into_folder = ["evaluate", "--model", "cv", "--data", str(samples_dir), "--json"]
+    assert main([*into_folder, str(tmp_path)]) == 2  # after the whole evaluation, before
+    assert main([*into_folder, str(tmp_path / "no" / "o.json")]) == 2
     assert (
         main(
             [
