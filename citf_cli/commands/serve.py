@@ -40,6 +40,21 @@ def load_settings(args: argparse.Namespace) -> Any:
         raise CliError(f"invalid setting {field} (CITF_{field.upper()}): {first['msg']}") from exc
 
 
+def _check_listen(host: str, port: int) -> None:
+    """CliError unless this process can listen on host:port (uvicorn would exit 3 with its
+    own log lines: the port in use, a host that is not this machine's)."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+        family, kind, proto, _, address = infos[0]
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn binds
+            probe.bind(address)
+    except OSError as exc:
+        raise CliError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from exc
+
+
 def run(args: argparse.Namespace) -> int:
     """Handler: check the settings and the model, then serve until interrupted."""
     import uvicorn
@@ -53,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         model = load_exported(settings.model_path)
     except ValueError as exc:
         raise CliError(f"cannot serve model {settings.model_path}: {exc}") from exc
+    _check_listen(settings.host, settings.port)
     app = create_app(settings, model)
     # Process-wide acts belong to the process, not to create_app (tests build many apps):
     # malloc keeps freed memory, so a request's 0.1-1 MB arrays stop page-faulting

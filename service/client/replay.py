@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import math
 import time
 import uuid
 from collections.abc import Callable, Sequence
@@ -41,6 +42,14 @@ class ReplayConfig:
             raise ValueError(f"speed must be > 0, not {self.speed}")
         if self.rate_hz is not None and not self.rate_hz > 0:
             raise ValueError(f"rate must be > 0 Hz, not {self.rate_hz}")
+        if not 0 < self.timeout_s < math.inf:  # 0 or less failed every request, NaN crashed
+            raise ValueError(f"timeout must be a positive number of seconds, not {self.timeout_s}")
+        try:
+            port = httpx.URL(self.url).port
+        except httpx.InvalidURL as exc:
+            raise ValueError(f"url {self.url!r} is not a valid URL: {exc}") from exc
+        if port is not None and not 0 < port < 65536:
+            raise ValueError(f"url {self.url!r}: port {port} is not in 1-65535")
 
 
 @dataclass(frozen=True)
@@ -92,6 +101,10 @@ def plan_sessions(
     """Session i replays recording i mod R, starting (i div R) x ``offset_s`` later."""
     if n_sessions < 1 or not recordings:
         raise ValueError("need at least one session and one recording")
+    if not 0 <= offset_s < math.inf:
+        raise ValueError(f"offset must be a finite number of seconds >= 0, not {offset_s}")
+    if duration_s is not None and not 0 < duration_s < math.inf:
+        raise ValueError(f"duration must be a positive number of seconds, not {duration_s}")
     prefix = prefix or f"replay-{uuid.uuid4().hex[:8]}"
     plans = []
     for i in range(n_sessions):

@@ -58,6 +58,18 @@ def test_user_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert main(["replay", str(rec), "--url", "http://x", "--offset", "5", "--sessions", "2"]) == 2
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 4 and all(e.startswith("citf replay: error: ") for e in errors)
+    for extra, message in [
+        (["--timeout", "nan"], "timeout"),  # a traceback from anyio
+        (["--timeout", "0"], "timeout"),  # every request failed, blamed on the service
+        (["--duration", "nan"], "duration"),
+        (["--offset", "-5"], "offset"),
+        (["--url", "http://127.0.0.1:99999"], "port 99999"),  # an OverflowError group
+        (["--url", "http://[::1"], "not a valid URL"),
+    ]:
+        args = ["replay", str(rec), "--url", "http://127.0.0.1:9", "--no-progress", *extra]
+        assert main(args) == 2, extra
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and message in err, err
 
 
 def test_an_unreachable_service_is_an_error(tmp_path: Path) -> None:

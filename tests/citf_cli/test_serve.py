@@ -43,3 +43,19 @@ def test_invalid_setting_is_a_one_line_error(
     assert main(["serve", "--model", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "CITF_MAX_BATCH" in err
+
+
+def test_a_port_in_use_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    import socket
+
+    out = export_model(build_model("cv"), tmp_path / "m")
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        # uvicorn exited 3 with its own log lines and no citf error
+        assert main(["serve", "--model", str(out), "--port", str(port)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"cannot listen on 127.0.0.1:{port}" in err, err
+    assert main(["serve", "--model", str(out), "--host", "no such host"]) == 2
+    assert "cannot listen on no such host" in capsys.readouterr().err
