@@ -8,6 +8,9 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+# field annotations are strings under `from __future__ import annotations`
+_TYPES: dict[Any, type] = {"str": str, "int": int, "float": float}
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -38,6 +41,14 @@ class TrainConfig:
     eval_batch_size: int = 512
 
     def __post_init__(self) -> None:
+        for f in fields(self):  # a JSON config can hold any type ("16", 2.5, true)
+            value, want = getattr(self, f.name), _TYPES[f.type]
+            ok = isinstance(value, want) and not isinstance(value, bool)
+            if want is float:
+                ok = isinstance(value, int | float) and not isinstance(value, bool)
+                ok = ok and not math.isnan(value)
+            if not ok:
+                raise ValueError(f"{f.name} must be {want.__name__}, got {value!r}")
         if self.model not in ("citf", "lstm"):
             raise ValueError(f"model must be 'citf' or 'lstm', got {self.model!r}")
         for name in (

@@ -75,14 +75,22 @@ class Trainer:
         path = self.out / STATE_FILE
         if not path.exists():
             return False
-        state = torch.load(path, map_location=self.world.device, weights_only=False)
-        self.model.load_state_dict(state["model"])
-        self.loss.load_state_dict(state["loss"])
-        self.opt.load_state_dict(state["optimizer"])
-        self._pending_sched = state["scheduler"]
-        self.epoch, self.step, self.best = state["epoch"], state["step"], state["best"]
-        self.elapsed_s = state["elapsed_s"]
-        torch.set_rng_state(state["rng"])
+        try:
+            state = torch.load(path, map_location=self.world.device, weights_only=False)
+            self.model.load_state_dict(state["model"])
+            self.loss.load_state_dict(state["loss"])
+            self.opt.load_state_dict(state["optimizer"])
+            self._pending_sched = state["scheduler"]
+            self.epoch, self.step, self.best = state["epoch"], state["step"], state["best"]
+            self.elapsed_s = state["elapsed_s"]
+            torch.set_rng_state(state["rng"])
+        except Exception as exc:  # torch.load and load_state_dict raise many types
+            # truncated or foreign files, another model's weights: torch's own messages run
+            # to many lines and name no file
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ValueError(
+                f"{path}: not a resumable training state of this run's model ({first})"
+            ) from exc
         return True
 
     def fit(self, train: SampleTensors, val: SampleTensors) -> dict[str, Any]:

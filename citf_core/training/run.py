@@ -22,13 +22,36 @@ def read_samples_manifest(samples_dir: Path) -> dict[str, Any]:
         raise ValueError(
             f"{samples_dir}: not a samples folder (no manifest.json); run `citf data samples`"
         )
-    manifest = json.loads(path.read_text())
+    try:
+        manifest = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: corrupt samples manifest: {exc}") from exc
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("sampler"), dict):
+        raise ValueError(f"{path}: not a samples manifest (no sampler configuration)")
     if manifest.get("feature_schema_version") != FEATURE_SCHEMA_VERSION:
         raise ValueError(
             f"{samples_dir}: samples have feature schema {manifest.get('feature_schema_version')}, "
             f"this code makes {FEATURE_SCHEMA_VERSION}: remake them"
         )
     return manifest
+
+
+def _check_same_windows(manifests: dict[str, dict[str, Any]]) -> None:
+    """ValueError unless every samples folder cut its windows with one sampler and one
+    feature configuration (their tensors are concatenated, their configuration recorded)."""
+    first_dir, first = next(iter(manifests.items()))
+    for d, m in manifests.items():
+        for key in ("sampler", "features"):
+            if m.get(key) != first.get(key):
+                diff = (
+                    sorted(k for k in {*first[key], *m[key]} if first[key].get(k) != m[key].get(k))
+                    if isinstance(m.get(key), dict) and isinstance(first.get(key), dict)
+                    else []
+                )
+                raise ValueError(
+                    f"{d} and {first_dir} were made with different {key} configurations "
+                    f"(differ in {diff}): make them with the same options"
+                )
 
 
 def concat(parts: list[SampleTensors]) -> SampleTensors:
@@ -88,6 +111,7 @@ def train_run(
     are kept, only the optimisation starts afresh.
     """
     manifests = {str(d): read_samples_manifest(d) for d in {*data_dirs, *val_dirs}}
+    _check_same_windows(manifests)
     world = init_world()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
@@ -100,7 +124,7 @@ def train_run(
         "data": [str(d) for d in data_dirs],
         "val_data": [str(d) for d in val_dirs],
         "sampler": next(iter(manifests.values()))["sampler"],
-        "features": next(iter(manifests.values()))["features"],
+        "features": next(iter(manifests.values())).get("features"),
         "world_size": world.size,
         "device": str(world.device),
         "torch_threads": torch.get_num_threads(),

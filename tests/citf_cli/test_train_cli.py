@@ -125,3 +125,39 @@ def test_a_run_folder_is_replaced_only_with_force(
     assert main([*args, "--seed", "3", "--force"]) == 0
     assert len((out / "metrics.csv").read_text().splitlines()) == len(rows)  # not appended
     assert json.loads((out / "summary.json").read_text())["train_config"]["seed"] == 3
+
+
+def test_bad_configs_samples_and_states_are_one_line_errors(
+    samples_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import shutil
+
+    listed = tmp_path / "listed"
+    listed.mkdir()
+    (listed / "manifest.json").write_text("[]")
+    foreign = tmp_path / "foreign"  # samples cut with another sampler
+    shutil.copytree(samples_dir, foreign)
+    manifest = json.loads((foreign / "manifest.json").read_text())
+    manifest["sampler"]["max_neighbors"] += 1
+    (foreign / "manifest.json").write_text(json.dumps(manifest))
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "state.pt").write_bytes(b"PK truncated")
+    odd = tmp_path / "odd"  # _config writes DIR/config.json
+    odd.mkdir()
+    base = ["train", "--epochs", "1"]
+    for args, message in [
+        (["--data", str(samples_dir), "--out", str(tmp_path / "a"),
+          "--config", str(_config(odd, threads=2.5))], "threads must be int"),
+        (["--data", str(samples_dir), "--out", str(tmp_path / "b"),
+          "--time-budget-min", "nan"], "time_budget_s must be float"),
+        (["--data", str(listed), "--out", str(tmp_path / "c")], "not a samples manifest"),
+        (["--data", str(samples_dir), str(foreign), "--out", str(tmp_path / "d")],
+         "different sampler configurations (differ in ['max_neighbors'])"),
+        (["--data", str(samples_dir), "--out", str(broken), "--resume",
+          "--config", str(_config(tmp_path))], "not a resumable training state"),
+    ]:  # fmt: skip
+        capsys.readouterr()
+        assert main([*base, *args]) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err, err
