@@ -34,7 +34,9 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         out = build_report(args.spec, args.out, args.figures)
-    except (ValueError, KeyError) as exc:
-        raise CliError(one_line(exc)) from exc
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        # the spec and its evaluation JSONs are user files: a wrong shape anywhere in them
+        # (a list for an object, a string for a number) surfaces as one of these
+        raise CliError(f"{type(exc).__name__}: {one_line(exc)}") from exc
     print(f"wrote {out}")
     return 0

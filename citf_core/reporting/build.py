@@ -8,6 +8,8 @@ a model and samples to draw example scenes from. The spec lives in the repositor
 from __future__ import annotations
 
 import json
+import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -34,8 +36,14 @@ def _load(entry: dict[str, Any], base: Path) -> dict[str, Any]:
     }
 
 
+def _link(written: Path, figures: Path, page_dir: Path) -> str:
+    """The page's link to a figure written into the staging folder, once it is moved to
+    ``figures`` (which may lie outside the page's folder)."""
+    return Path(os.path.relpath(figures / written.name, page_dir)).as_posix()
+
+
 def _section(
-    section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int
+    section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int, staged: Path
 ) -> list[str]:
     results = [_load(e, base) for e in section["results"]]
     lines = [f"## {section['title']}", ""]
@@ -49,12 +57,14 @@ def _section(
             raise ValueError(f"section {section['title']!r}: no result labelled {ref_label!r}")
         lines += [f"RMSE change against {ref_label}:", "", relative_to(results, ref), ""]
     if section.get("figure", True):
-        fig = rmse_figure(results, figures / f"rmse-{index}.png")
-        lines += [f"![RMSE per horizon]({fig.relative_to(page_dir).as_posix()})", ""]
+        fig = rmse_figure(results, staged / f"rmse-{index}.png")
+        lines += [f"![RMSE per horizon]({_link(fig, figures, page_dir)})", ""]
     return lines
 
 
-def _examples(spec: dict[str, Any], base: Path, figures: Path, page_dir: Path) -> list[str]:
+def _examples(
+    spec: dict[str, Any], base: Path, figures: Path, page_dir: Path, staged: Path
+) -> list[str]:
     from citf_core.evaluation.run import load_any_model
     from citf_core.model.inputs import predict
     from citf_core.sampling.shards import load_split
@@ -84,8 +94,8 @@ def _examples(spec: dict[str, Any], base: Path, figures: Path, page_dir: Path) -
         s = {f: getattr(batch, f)[0].numpy() for f in fields}
         vid, t = int(samples.tensors["vehicle_id"][int(i)]), float(samples.tensors["t_s"][int(i)])
         title = f"{samples.recording[int(i)]}, vehicle {vid}, t = {t:.1f} s"
-        fig = scene_figure(s, p, title, figures / f"scene-{k}.png")
-        lines += [f"![{title}]({fig.relative_to(page_dir).as_posix()})", ""]
+        fig = scene_figure(s, p, title, staged / f"scene-{k}.png")
+        lines += [f"![{title}]({_link(fig, figures, page_dir)})", ""]
     return lines
 
 
@@ -95,15 +105,30 @@ def build_report(spec_path: Path, out: Path, figures: Path) -> Path:
         spec = json.loads(spec_path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{spec_path}: cannot read report spec: {exc}") from exc
+    if not isinstance(spec, dict):
+        raise ValueError(f"{spec_path}: a report spec is a JSON object")
     base = Path(spec.get("base", ".")).resolve() if "base" in spec else Path.cwd()
-    figures.mkdir(parents=True, exist_ok=True)
-    lines = [f"# {spec.get('title', 'Results')}", "", spec.get("intro", ""), ""]
-    for i, section in enumerate(spec.get("sections", [])):
-        lines += _section(section, base, figures, out.parent, i)
-    if spec.get("examples"):
-        lines += _examples(spec["examples"], base, figures, out.parent)
-    if spec.get("notes"):
-        lines += ["## Notes", "", spec["notes"], ""]
-    lines += [f"*Built by `citf report --spec {spec_path.as_posix()}`.*", ""]
-    out.write_text("\n".join(lines))
+    # figures are drawn into a staging folder and moved, and the page written, only once
+    # every section has built: a failing spec leaves the previous page and figures as they were
+    staged = figures.parent / f".{figures.name}.partial"
+    shutil.rmtree(staged, ignore_errors=True)
+    staged.mkdir(parents=True)
+    try:
+        lines = [f"# {spec.get('title', 'Results')}", "", spec.get("intro", ""), ""]
+        for i, section in enumerate(spec.get("sections", [])):
+            lines += _section(section, base, figures, out.parent, i, staged)
+        if spec.get("examples"):
+            lines += _examples(spec["examples"], base, figures, out.parent, staged)
+        if spec.get("notes"):
+            lines += ["## Notes", "", spec["notes"], ""]
+        lines += [f"*Built by `citf report --spec {spec_path.as_posix()}`.*", ""]
+        page = "\n".join(lines)
+        partial = out.with_name(f".{out.name}.partial")
+        partial.write_text(page)
+        figures.mkdir(parents=True, exist_ok=True)
+        for png in staged.iterdir():
+            png.replace(figures / png.name)
+        partial.replace(out)
+    finally:
+        shutil.rmtree(staged, ignore_errors=True)
     return out

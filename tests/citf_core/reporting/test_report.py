@@ -95,3 +95,38 @@ def test_a_missing_result_is_a_one_line_error(
         == 2
     )
     assert "cannot read evaluation JSON" in capsys.readouterr().err
+
+
+def test_a_failing_spec_leaves_the_page_and_its_figures_as_they_were(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name, scale in (("cv", 2.0), ("citf", 1.0)):
+        (tmp_path / f"{name}.json").write_text(json.dumps(_result(name, scale)))
+    results = [{"path": "cv.json", "label": "CV"}, {"path": "citf.json", "label": "CITF"}]
+    good = {"base": str(tmp_path), "sections": [{"title": "A", "results": results[:1]}]}
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps(good))
+    out, figs = tmp_path / "docs" / "results.md", tmp_path / "docs" / "figures"
+    out.parent.mkdir()
+    args = ["report", "--spec", str(spec), "--out", str(out), "--figures", str(figs)]
+    assert main(args) == 0
+    page, figure = out.read_text(), (figs / "rmse-0.png").read_bytes()
+    for bad in (
+        # its first section's figure was drawn over the old one before the second failed
+        {**good, "sections": [{"title": "A", "results": results}, {"title": "B",
+                              "results": [{"path": "nope.json"}]}]},
+        {**good, "sections": ["not an object"]},  # TypeError
+        [1, 2],  # AttributeError
+        {**good, "notes": 5},
+    ):  # fmt: skip
+        spec.write_text(json.dumps(bad))
+        capsys.readouterr()
+        assert main(args) == 2, bad
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and err.startswith("citf report: error: "), err
+        assert out.read_text() == page and (figs / "rmse-0.png").read_bytes() == figure
+        assert sorted(p.name for p in out.parent.iterdir()) == ["figures", "results.md"]
+    elsewhere = tmp_path / "elsewhere"  # figures outside the page's folder: a ../ link
+    spec.write_text(json.dumps(good))
+    assert main([*args[:-1], str(elsewhere)]) == 0
+    assert "](../elsewhere/rmse-0.png)" in out.read_text()
