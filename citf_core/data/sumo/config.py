@@ -67,6 +67,11 @@ class SumoScenarioConfig:
     driver_types: tuple[DriverType, ...] = field(default=DEFAULT_DRIVER_TYPES)
 
     def __post_init__(self) -> None:
+        for name in ("minutes", "flow_veh_per_h", "ramp_flow_veh_per_h", "noise_m"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be a finite number, got {getattr(self, name)}")
+        if not 0 <= self.seed < 2**31:  # SUMO's --seed and numpy's generators take it
+            raise ValueError(f"seed must be in 0..2^31-1, got {self.seed}")
         if not self.minutes > 0:
             raise ValueError(f"minutes must be positive, got {self.minutes}")
         if self.flow_veh_per_h < 0 or self.ramp_flow_veh_per_h < 0:

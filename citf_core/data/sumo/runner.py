@@ -8,6 +8,7 @@ network, the routes and SUMO's log, so the run can be repeated by hand.
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import tempfile
 import time
@@ -64,25 +65,34 @@ def generate_sumo_dataset(
     """
     out_dir = Path(out_dir)
     work = out_dir / "sumo"
-    work.mkdir(parents=True, exist_ok=True)
-    net, netconvert_cmd = build_network(work)
-    routes = work / "highway.rou.xml"
-    n_departures = write_routes(config, routes)
-    with tempfile.TemporaryDirectory(prefix="citf-sumo-") as tmp:
+    # SUMO's files go to a staging folder that replaces out_dir/sumo only once the run has
+    # succeeded: a failed run leaves an earlier dataset's files and config as they were
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".sumo-", dir=out_dir) as tmp:
+        staged = Path(tmp) / "sumo"
+        staged.mkdir()
+        net, netconvert_cmd = build_network(staged)
+        routes = staged / "highway.rou.xml"
+        n_departures = write_routes(config, routes)
         fcd = Path(tmp) / "fcd.parquet"
         cmd = sumo_command(config, net, routes, fcd)
         start = time.perf_counter()
-        with (work / "sumo.log").open("w") as log:
+        with (staged / "sumo.log").open("w") as log:
             done = subprocess.run(cmd, env=sumo_env(), stdout=log, stderr=subprocess.STDOUT)
         sumo_wall_s = time.perf_counter() - start
         if done.returncode != 0:
-            raise RuntimeError(f"sumo exited with {done.returncode}; see {work / 'sumo.log'}")
+            log_text = (staged / "sumo.log").read_text(errors="replace").strip().splitlines()
+            last = log_text[-1] if log_text else "no output"
+            raise RuntimeError(f"sumo exited with {done.returncode}: {last}")
         table = out_dir / "tracks.parquet"
         source, rows = _convert(config, fcd, table, progress)
+        shutil.rmtree(work, ignore_errors=True)
+        staged.replace(work)
+    commands = [[arg.replace(str(staged), str(work)) for arg in c] for c in (netconvert_cmd, cmd)]
     result = SumoRunResult(
         table, out_dir / "config.json", rows, source.report.tracks, round(sumo_wall_s, 2)
     )
-    _write_config(config, result, [netconvert_cmd, cmd], n_departures, source)
+    _write_config(config, result, commands, n_departures, source)
     return result
 
 

@@ -89,3 +89,28 @@ def test_bad_configuration_is_refused() -> None:
         SumoScenarioConfig(minutes=0, seed=1)
     with pytest.raises(ValueError, match="noise_m must be non-negative"):
         SumoScenarioConfig(minutes=1, seed=1, noise_m=-1)
+
+
+def test_a_failed_run_leaves_an_earlier_dataset_as_it_was(
+    two_runs: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import citf_core.data.sumo.runner as runner
+
+    out = two_runs[1]
+    files = {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+    command = runner.sumo_command
+    monkeypatch.setattr(runner, "sumo_command", lambda *a: [*command(*a), "--no-such-option"])
+    with pytest.raises(RuntimeError, match="sumo exited with"):
+        generate_sumo_dataset(SumoScenarioConfig(minutes=0.2, seed=99), out)
+    assert {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()} == files
+    recorded = json.loads((out / "config.json").read_text())["commands"]
+    assert all(str(out / "sumo") in " ".join(c) for c in recorded)  # the final paths
+
+
+@pytest.mark.parametrize(
+    "bad", [{"seed": -1}, {"seed": 2**40}, {"noise_m": float("nan")},
+            {"flow_veh_per_h": float("inf")}, {"minutes": float("inf")}],
+)  # fmt: skip
+def test_config_refuses_values_sumo_or_numpy_cannot_take(bad: dict) -> None:
+    with pytest.raises(ValueError):
+        SumoScenarioConfig(**{"minutes": 1.0, "seed": 1, **bad})
