@@ -80,7 +80,7 @@ def _run_convert(args: argparse.Namespace) -> int:
             f"wrote {writer.rows} rows to {args.out} ({source.report.summary()})", file=sys.stderr
         )
 
-    _write_atomically(args.out, write)
+    _write_atomically(args.out, write, args.input)
     return 0
 
 
@@ -137,8 +137,9 @@ def _user_errors(make: Callable[[], Any]) -> Any:
         raise CliError(one_line(exc)) from exc
 
 
-def _write_atomically(out: Path, write: Callable[[Any], None]) -> None:
-    """Run ``write`` on a writer for a temporary file, renamed to ``out`` only on success."""
+def _write_atomically(out: Path, write: Callable[[Any], None], source: Path) -> None:
+    """Run ``write`` on a writer for a temporary file, renamed to ``out`` only on success;
+    errors reading ``source`` are one-line CliErrors."""
     from citf_core.data.writer import TrackTableWriter
 
     partial = out.with_name(f".{out.stem}.partial{out.suffix}")
@@ -148,6 +149,11 @@ def _write_atomically(out: Path, write: Callable[[Any], None]) -> None:
                 write(writer)
             except (ValueError, OSError, KeyError) as exc:
                 raise CliError(one_line(exc)) from exc
+            except (TypeError, IndexError, AttributeError) as exc:
+                # a cell of the wrong kind (text in a number column, an empty table where
+                # a row is needed) reaching the reader's arithmetic
+                kind = type(exc).__name__
+                raise CliError(f"{source}: malformed input ({kind}: {one_line(exc)})") from exc
         partial.replace(out)
     finally:
         partial.unlink(missing_ok=True)

@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
 
 KINDS = ("citf", "lstm", "cv", "ca")
 
@@ -51,7 +51,10 @@ def _untrained(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         config = CITFConfig.ablation(args.ablation).to_dict() if args.kind == "citf" else None
     except ValueError as exc:
         raise CliError(str(exc)) from exc
-    torch.manual_seed(args.seed)
+    try:
+        torch.manual_seed(args.seed)
+    except (ValueError, RuntimeError) as exc:  # beyond 64 bits
+        raise CliError(f"--seed {args.seed}: {one_line(exc)}") from exc
     summary = {"untrained": True, "seed": args.seed, "normalization": "identity"}
     return build_model(args.kind, config), summary
 

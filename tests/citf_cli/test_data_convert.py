@@ -68,6 +68,10 @@ def bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], str]]:
     ).to_csv(fcd, index=False)  # fmt: skip
     twice = tmp_path / "twice.csv"
     pd.read_csv(fcd).assign(timestep_time=[0.0, 0.1, 0.1]).to_csv(twice, index=False)
+    untyped = tmp_path / "untyped.csv"  # an empty vehicle_type cell: a TypeError inside
+    pd.read_csv(fcd).assign(timestep_time=[0.0, 0.1, 0.2], vehicle_type=[None, None, None]).to_csv(
+        untyped, index=False
+    )
     out = str(tmp_path / "out.parquet")
     return {
         "unknown format": (["--format", "osm", str(good), "--out", out], "unknown format"),
@@ -85,13 +89,15 @@ def bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], str]]:
                           "--hz must be positive and at most"),  # 22 GB, then killed
         "infinite rate": (["--format", "ngsim", str(good), "--out", out, "--hz", "inf"],
                           "--hz must be positive and at most"),
+        "untyped vehicle": (["--format", "sumo", str(untyped), "--out", out],
+                            "untyped.csv: malformed input"),
     }  # fmt: skip
 
 
 @pytest.mark.parametrize(
     "case", ["unknown format", "missing input", "empty file", "wrong columns",
              "time backwards", "repeated time", "bad out suffix", "too short",
-             "rate too high", "infinite rate"],
+             "rate too high", "infinite rate", "untyped vehicle"],
 )  # fmt: skip
 def test_bad_input_is_one_line_exit_2_and_no_output(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], case: str
