@@ -8,8 +8,6 @@ numbers the offline pipeline gets from the whole track.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from citf_core.batch import N_BEHAVIOUR, N_SAFETY
@@ -17,6 +15,7 @@ from citf_core.batch import N_BEHAVIOUR, N_SAFETY
 N_FEATURES = N_SAFETY + N_BEHAVIOUR
 GRID_CHANNELS = 7  # x, y, vx, vy, ax, ay, unwrapped heading
 _NEVER = np.iinfo(np.int64).min
+_ARRAYS = ("tick", "values", "features", "interpolated", "last_values")  # the mutable state
 
 
 class VehicleTrack:
@@ -41,11 +40,13 @@ class VehicleTrack:
         self.velocity_known = False  # sent, or derivable from an earlier observation
 
     def copy(self) -> VehicleTrack:
-        """An independent copy: a plan writes into it, the session's own stays as it was."""
-        twin = copy.copy(self)
-        twin.tick, twin.values = self.tick.copy(), self.values.copy()
-        twin.features, twin.interpolated = self.features.copy(), self.interpolated.copy()
-        twin.last_values = self.last_values.copy()
+        """An independent copy: a plan writes into it, the session's own stays as it was.
+        (Per vehicle and snapshot: 3.8 us this way, 8.6 with ``copy.copy``.)"""
+        twin = object.__new__(VehicleTrack)
+        state = self.__dict__.copy()
+        for name in _ARRAYS:
+            state[name] = state[name].copy()
+        twin.__dict__ = state
         return twin
 
     def write(self, k: int, values: np.ndarray, features: np.ndarray, interpolated: bool) -> None:

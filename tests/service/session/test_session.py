@@ -220,3 +220,16 @@ def test_the_key_a_step_promises_is_the_key_after_its_commit(hz: float) -> None:
         assert session.reuse_key([0, 1]) == promised
         seen.add(step.changes_grid)
     assert seen == {True, False}  # both kinds of snapshot were seen
+
+
+def test_a_track_copy_shares_no_state_with_its_original() -> None:
+    track = VehicleTrack(CONFIG.sampler.history_steps)
+    track.write(3, np.arange(7.0), np.ones(23), interpolated=True)
+    track.commit_observation(0.6, np.arange(7.0), 0.1, 0.0, True)
+    twin = track.copy()
+    twin.write(4, -np.arange(7.0), np.zeros(23), interpolated=False)
+    twin.commit_observation(0.8, -np.arange(7.0), 0.2, 0.0, True)
+    twin.last_values[0] = 99.0
+    assert not track.has(4) and track.last_tick == 3 and track.last_t_s == 0.6
+    assert track.last_values.tolist() == list(np.arange(7.0)) and track.interpolated[3]
+    assert twin.has(3) and twin.has(4) and twin.last_tick == 4
