@@ -18,6 +18,7 @@ from service.metrics import ServiceMetrics
 from service.responses import build_objects
 from service.session import (
     InputError,
+    Observation,
     Session,
     SessionConfig,
     Snapshot,
@@ -26,7 +27,7 @@ from service.session import (
     target_inputs,
 )
 from service.session.inputs import tick_offset_s, wanted_targets
-from service.session.replay import history_snapshots
+from service.session.replay import check_histories, history_snapshots
 from service.session.session import Reusable, ReuseKey, SessionState, SessionStep
 from service.session.store import SessionStore
 
@@ -123,6 +124,8 @@ class Predictor:
         targets)."""
         existing = self.store.find(session_id) if session_id is not None else None
         if existing is not None:
+            times = [[h.t for h in v.history or []] for v in request.vehicles]
+            check_histories(snapshot.timestamp_s, times, self.max_history_points)
             step = existing.plan(snapshot)
             if self.worker.full and _needs_pass(existing, step, wanted):
                 raise QueueFullError("inference queue is full")
@@ -155,11 +158,8 @@ class Predictor:
 
     def _from_history(self, request: PredictRequest, snapshot: Snapshot) -> Session:
         """A fresh session with the vehicles' histories replayed into it."""
-        histories = [
-            [(h.t, h.observation(v.id)) for h in v.history or []] for v in request.vehicles
-        ]
         session = Session(self.config)
-        for past in history_snapshots(snapshot, histories, self.max_history_points):
+        for past in history_snapshots(snapshot, _histories(request), self.max_history_points):
             try:
                 session.apply(past)
             except InputError as exc:
@@ -181,6 +181,11 @@ class Predictor:
         if key is not None and key == session.reuse_key(key[2]):
             session.reusable = Reusable(key, inputs.frames_only(), result)
         return result
+
+
+def _histories(request: PredictRequest) -> list[list[tuple[float, Observation]]]:
+    """(t, observation) of each vehicle's history, in the request's vehicle order."""
+    return [[(h.t, h.observation(v.id)) for h in v.history or []] for v in request.vehicles]
 
 
 def _needs_pass(session: Session, step: SessionStep, wanted: list[VehicleId]) -> bool:

@@ -31,19 +31,14 @@ def history_snapshots(
     Each history must be strictly time-ordered and before the snapshot's timestamp, and
     all of them together hold at most ``max_points`` distinct times (TooLargeError, 413).
     """
-    tracks: list[list[Timed]] = []
-    for j, (obs, hist) in enumerate(zip(snapshot.vehicles, histories, strict=True)):
-        _check_history(hist, snapshot.timestamp_s, max_points, f"vehicles[{j}].history")
-        tracks.append([*hist, (snapshot.timestamp_s, obs)])
+    times = check_histories(
+        snapshot.timestamp_s, [[t for t, _ in h] for h in histories], max_points
+    )
+    tracks = [
+        [*hist, (snapshot.timestamp_s, obs)]
+        for obs, hist in zip(snapshot.vehicles, histories, strict=True)
+    ]
     stamps = [np.array([t for t, _ in track]) for track in tracks]  # once, not per time
-    times = sorted({t for track in tracks for t, _ in track[:-1]})
-    if len(times) > max_points:  # each is a snapshot to replay: 50 vehicles at 200 times
-        # of their own took 19 s of the event loop
-        raise TooLargeError(
-            "vehicles.history",
-            f"{len(times)} distinct times across the vehicles' histories, at most "
-            f"{max_points}: send the histories at shared times (the sensor's frames)",
-        )
     out = []
     for t in times:
         found = (_at(track, ts, t) for track, ts in zip(tracks, stamps, strict=True))
@@ -52,13 +47,34 @@ def history_snapshots(
     return out
 
 
-def _check_history(hist: Sequence[Timed], until_s: float, max_points: int, where: str) -> None:
+def check_histories(
+    until_s: float, histories: Sequence[Sequence[float]], max_points: int
+) -> list[float]:
+    """The sorted distinct times of the vehicles' histories (their points' times, in the
+    request's vehicle order) after the checks of :func:`history_snapshots` (InputError /
+    TooLargeError naming the field). A kept session ignores the histories a request
+    carries but is held to the same checks, so a request is refused alike whether or not
+    the replica knows its session."""
+    for j, hist in enumerate(histories):
+        _check_history(hist, until_s, max_points, f"vehicles[{j}].history")
+    times = sorted({t for hist in histories for t in hist})
+    if len(times) > max_points:  # each is a snapshot to replay: 50 vehicles at 200 times
+        # of their own took 19 s of the event loop
+        raise TooLargeError(
+            "vehicles.history",
+            f"{len(times)} distinct times across the vehicles' histories, at most "
+            f"{max_points}: send the histories at shared times (the sensor's frames)",
+        )
+    return times
+
+
+def _check_history(hist: Sequence[float], until_s: float, max_points: int, where: str) -> None:
     if len(hist) > max_points:
         raise TooLargeError(where, f"{len(hist)} points, at most {max_points}")
-    for i, (t, _) in enumerate(hist):
+    for i, t in enumerate(hist):
         if not math.isfinite(t):
             raise InputError(f"{where}[{i}].t", "must be a finite number")
-        if i and t <= hist[i - 1][0]:
+        if i and t <= hist[i - 1]:
             raise InputError(f"{where}[{i}].t", f"{t!r} is not after the previous point's time")
         if t >= until_s:
             raise InputError(f"{where}[{i}].t", f"{t!r} is not before the snapshot's timestamp")
