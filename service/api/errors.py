@@ -22,14 +22,16 @@ _UNION_TAGS = (
 )
 
 
-def field_path(loc: tuple[Any, ...] | list[Any]) -> str:
-    """('body', 'vehicles', 3, 'x') -> 'vehicles[3].x' (the body prefix dropped)."""
+def field_path(loc: tuple[Any, ...] | list[Any], extra: bool = False) -> str:
+    """('body', 'vehicles', 3, 'x') -> 'vehicles[3].x' (the body prefix dropped). With
+    ``extra`` (an unknown key) the last part is the key itself, whatever its name, even
+    one of the union member names the path leaves out."""
     parts = list(loc[1:] if loc and loc[0] in ("body", "query", "path") else loc)
     out = ""
-    for part in parts:
+    for i, part in enumerate(parts):
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part not in _UNION_TAGS:
+        elif part not in _UNION_TAGS or (extra and i == len(parts) - 1):
             out += f".{part}" if out else str(part)
     return out or "body"
 
@@ -44,7 +46,8 @@ def validation_body(exc: ValidationError | RequestValidationError) -> dict[str, 
     loc = tuple(first.get("loc", ()))
     if first.get("type") == "json_invalid":
         return error_body("malformed_json", "body", f"not valid JSON: {first.get('msg')}")
-    return error_body("invalid_input", field_path(loc), str(first.get("msg")))
+    extra = first.get("type") == "extra_forbidden"
+    return error_body("invalid_input", field_path(loc, extra), str(first.get("msg")))
 
 
 async def on_validation_error(request: Request, exc: Exception) -> JSONResponse:

@@ -48,6 +48,8 @@ CASES = [
      413, "vehicles"),
     ("coincident", coincident(), 422, "vehicles[5].x"),
     ("unordered history", unordered_history(), 422, "vehicles[0].history[1].t"),
+    ("an extra key named like a union member", body(vehicles=[{"id": 1, "x": 0, "y": 0, "str": 1}]),
+     422, "vehicles[0].str"),  # the filter of pydantic's union tags dropped it
     ("unordered history, known session", {**unordered_history(), "session_id": "good"}, 422,
      "vehicles[0].history[1].t"),  # 200 before: a kept session ignored its history
     ("half a velocity", body(vehicles=[{"id": 1, "x": 0.0, "y": 0.0, "vx": 1.0}]), 422,
