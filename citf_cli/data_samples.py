@@ -135,6 +135,15 @@ def run_samples(args: argparse.Namespace) -> int:
     finally:
         if not (partial / "manifest.json").exists():
             shutil.rmtree(partial, ignore_errors=True)
+    named = {*rule.val_groups, *rule.test_groups}
+    unknown = sorted(named - {rule.group(name) for name in manifest["recordings"]})
+    if unknown:  # a typo would put those scenes in train and leave val or test empty
+        shutil.rmtree(partial, ignore_errors=True)
+        found = sorted({rule.group(name) for name in manifest["recordings"]})
+        raise CliError(
+            f"--val-groups / --test-groups name groups no recording is in: {unknown} "
+            f"(the inputs' groups: {found}); {args.out} was not written"
+        )
     if not sum(manifest["counts"].values()):
         shutil.rmtree(partial, ignore_errors=True)
         raise CliError(

@@ -51,6 +51,11 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--stride", "0"], "--stride must be at least 1"),
         (["--fraction", "1.5"], "fraction must be in"),
         (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
+        # a typo: its scenes went to train, and val stayed empty without a word
+        (
+            ["--split-by", "recording", "--group-regex", r"rec-(\d+)", "--val-groups", "7"],
+            "name groups no recording is in: ['7'] (the inputs' groups: ['1'])",
+        ),
     ],
 )
 def test_bad_options_are_one_line_errors(
