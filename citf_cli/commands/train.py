@@ -52,25 +52,6 @@ def register(sub: Any) -> None:
     p.set_defaults(handler=run)
 
 
-RUN_FILES = ("state.pt", "last.pt", "best.pt", "metrics.csv", "summary.json")
-
-
-def _clear_run(out: Path, force: bool) -> None:
-    """A fresh run may go into ``out`` only if it holds no run (its checkpoints would be
-    replaced and its metrics.csv appended to, two models' epochs in one file), or with
-    ``--force``, which removes that run's files first."""
-    held = [name for name in RUN_FILES if (out / name).exists()]
-    if not held:
-        return
-    if not force:
-        raise ValueError(
-            f"--out {out} already holds a training run ({', '.join(held)}): continue it with "
-            "--resume, replace it with --force, or give another folder"
-        )
-    for name in held:
-        (out / name).unlink()
-
-
 def run(args: argparse.Namespace) -> int:
     """Handler of ``citf train``."""
     from citf_core.training import TrainConfig
@@ -89,11 +70,9 @@ def run(args: argparse.Namespace) -> int:
         )
         if args.resume and not (args.out / "state.pt").exists():
             raise ValueError(f"--resume: no {args.out / 'state.pt'} to resume from")
-        if not args.resume:
-            _clear_run(args.out, args.force)
         summary = train_run(
             args.data, args.val_data or args.data, args.out, cfg, model_config, args.resume,
-            args.init,
+            args.init, replace=args.force,
         )  # fmt: skip
     except (ValueError, TypeError) as exc:
         raise CliError(one_line(exc)) from exc

@@ -43,11 +43,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         for f in fields(self):  # a JSON config can hold any type ("16", 2.5, true)
             value, want = getattr(self, f.name), _TYPES[f.type]
-            ok = isinstance(value, want) and not isinstance(value, bool)
-            if want is float:
-                ok = isinstance(value, int | float) and not isinstance(value, bool)
-                ok = ok and not math.isnan(value)
-            if not ok:
+            kinds = (int, float) if want is float else (want,)  # an int is a float too
+            ok = isinstance(value, kinds) and not isinstance(value, bool)
+            if not ok or (want is float and math.isnan(value)):
                 raise ValueError(f"{f.name} must be {want.__name__}, got {value!r}")
         if self.model not in ("citf", "lstm"):
             raise ValueError(f"model must be 'citf' or 'lstm', got {self.model!r}")

@@ -27,6 +27,8 @@ from citf_core.training.distributed import World, all_mean, shard
 from citf_core.training.loss import MultiTaskLoss
 
 STATE_FILE, LAST_FILE, BEST_FILE, METRICS_FILE = "state.pt", "last.pt", "best.pt", "metrics.csv"
+SUMMARY_FILE = "summary.json"
+RUN_FILES = (STATE_FILE, LAST_FILE, BEST_FILE, METRICS_FILE, SUMMARY_FILE)  # what a run writes
 
 
 def new_model(
@@ -221,4 +223,4 @@ class Trainer:
 
 def write_summary(out_dir: Path, summary: dict[str, Any]) -> None:
     """out_dir/summary.json, the record of what was trained on and how."""
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")

@@ -12,7 +12,7 @@ from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.sampling.shards import SampleTensors, load_split
 from citf_core.training.config import TrainConfig
 from citf_core.training.distributed import finish, init_world
-from citf_core.training.loop import Trainer, new_model, write_summary
+from citf_core.training.loop import RUN_FILES, Trainer, new_model, write_summary
 
 
 def read_samples_manifest(samples_dir: Path) -> dict[str, Any]:
@@ -42,16 +42,27 @@ def _check_same_windows(manifests: dict[str, dict[str, Any]]) -> None:
     first_dir, first = next(iter(manifests.items()))
     for d, m in manifests.items():
         for key in ("sampler", "features"):
-            if m.get(key) != first.get(key):
-                diff = (
-                    sorted(k for k in {*first[key], *m[key]} if first[key].get(k) != m[key].get(k))
-                    if isinstance(m.get(key), dict) and isinstance(first.get(key), dict)
-                    else []
-                )
+            a, b = first.get(key) or {}, m.get(key) or {}
+            diff = sorted(k for k in {*a, *b} if a.get(k) != b.get(k))
+            if diff:
                 raise ValueError(
                     f"{d} and {first_dir} were made with different {key} configurations "
                     f"(differ in {diff}): make them with the same options"
                 )
+
+
+def _clear_run(out_dir: Path, replace: bool) -> None:
+    """A fresh run may go into ``out_dir`` only if it holds no run (its checkpoints would be
+    replaced and its metrics.csv appended to: two models' epochs in one file), or with
+    ``replace``, which removes that run's files first."""
+    held = [name for name in RUN_FILES if (out_dir / name).exists()]
+    if held and not replace:
+        raise ValueError(
+            f"{out_dir} already holds a training run ({', '.join(held)}): continue it with "
+            "--resume, replace it with --force, or give another folder"
+        )
+    for name in held:
+        (out_dir / name).unlink()
 
 
 def concat(parts: list[SampleTensors]) -> SampleTensors:
@@ -104,14 +115,18 @@ def train_run(
     model_config: dict[str, Any],
     resume: bool = False,
     init: Path | None = None,
+    replace: bool = False,
 ) -> dict[str, Any]:
     """Train and return the summary (also written to out_dir/summary.json).
 
     init: a checkpoint to start from (fine-tuning): its architecture and input statistics
-    are kept, only the optimisation starts afresh.
+    are kept, only the optimisation starts afresh. Without ``resume``, an ``out_dir`` that
+    already holds a run is refused, or with ``replace`` cleared of that run's files first.
     """
     manifests = {str(d): read_samples_manifest(d) for d in {*data_dirs, *val_dirs}}
     _check_same_windows(manifests)
+    if not resume:
+        _clear_run(out_dir, replace)
     world = init_world()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
