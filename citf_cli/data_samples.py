@@ -135,14 +135,13 @@ def run_samples(args: argparse.Namespace) -> int:
     finally:
         if not (partial / "manifest.json").exists():
             shutil.rmtree(partial, ignore_errors=True)
-    named = {*rule.val_groups, *rule.test_groups}
-    unknown = sorted(named - {rule.group(name) for name in manifest["recordings"]})
+    found = {rule.group(name) for name in manifest["recordings"]}
+    unknown = sorted({*rule.val_groups, *rule.test_groups} - found)
     if unknown:  # a typo would put those scenes in train and leave val or test empty
         shutil.rmtree(partial, ignore_errors=True)
-        found = sorted({rule.group(name) for name in manifest["recordings"]})
         raise CliError(
             f"--val-groups / --test-groups name groups no recording is in: {unknown} "
-            f"(the inputs' groups: {found}); {args.out} was not written"
+            f"(the inputs' groups: {sorted(found)}); {args.out} was not written"
         )
     if not sum(manifest["counts"].values()):
         shutil.rmtree(partial, ignore_errors=True)
