@@ -28,8 +28,8 @@ def linear_rows(x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
     The LSTMs' batch-first outputs are strided (time-major underneath), and a Linear on
     such a 3-D input ran as a batched product per sequence (``bmm``); on 2-D rows it is
     one copy and one ``addmm``. (``mm`` plus an in-place bias, the CPU path until
-    2026-12-17, was the faster one on the Intel VM of the sessions before and 10-20%
-    slower per product on the AMD EPYC VM of 2026-12-17: ``bench/kernels.py`` times both,
+    2026-12-17, was the faster one on the Intel VM of the sessions before and 5-24% slower
+    per product on the AMD EPYC VM of 2026-12-17: ``bench/kernels.py`` times both,
     docs/performance.md has the A/Bs.)"""
     if x.dim() < 2:
         return functional.linear(x, weight, bias)

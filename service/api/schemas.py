@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, Strin
 from service.session import Observation
 from service.session.validate import MAX_ACCEL_MPS2, MAX_SPEED_MPS
 
+# StrictFloat: JSON integers are numbers too, but strings ("5") and booleans are refused
 Coordinate = Annotated[StrictFloat, Field(ge=-1e7, le=1e7, description="m, world frame")]
 Speed = Annotated[
     StrictFloat, Field(ge=-MAX_SPEED_MPS, le=MAX_SPEED_MPS, description="m/s, world frame")
@@ -19,7 +20,6 @@ Accel = Annotated[
 Heading = Annotated[StrictFloat, Field(ge=-1e3, le=1e3, description="rad, from the world x axis")]
 Size = Annotated[StrictFloat, Field(gt=0, le=100, description="m")]
 Time = Annotated[StrictFloat, Field(ge=0, le=1e10, description="s")]
-# StrictFloat: JSON integers are numbers too, but strings ("5") and booleans are refused
 # Integer ids are bounded to int64: what the JSON encoder and the feature arrays hold.
 VehicleKey = (
     Annotated[StrictInt, Field(ge=-(2**63), le=2**63 - 1)]

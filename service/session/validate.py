@@ -76,15 +76,13 @@ def _check_numbers(obs: Observation, where: str) -> None:
             )
 
 
-def validate_derived(
-    snapshot: Snapshot, values_now: Sequence[np.ndarray], prefix: str = ""
-) -> None:
+def validate_derived(snapshot: Snapshot, values_now: Sequence[np.ndarray]) -> None:
     """Raise InputError unless the velocity and acceleration a session derives for each
     vehicle (``values_now[j]``: x, y, vx, vy, ax, ay, heading) are finite and within the
     bounds of sent ones: two positions microseconds apart, say, imply a speed no vehicle
     has, and the model would be fed it. The field is the sent number it comes from."""
     for j, (obs, now) in enumerate(zip(snapshot.vehicles, values_now, strict=True)):
-        where = f"{prefix}vehicles[{j}]"
+        where = f"vehicles[{j}]"
         if obs.vx_mps is None and not _within(now[2:4], MAX_SPEED_MPS):
             raise InputError(
                 f"{where}.x",
