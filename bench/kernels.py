@@ -20,15 +20,14 @@ import time
 from collections.abc import Callable
 
 import torch
-from model import (
-    matmul_peak_gflops,
-    median_ms,
-    scene_inputs,
-)  # bench/ is on sys.path when run as a script
+
+# bench/ is on sys.path when run as a script
+from model import matmul_peak_gflops, median_ms, scene_inputs
 from torch import Tensor, nn
 from torch.nn import functional
 
 from citf_core.model import CITFConfig, build_model, script_model
+from citf_core.model.priority import PriorityEncoder
 from citf_core.runtime import flush_subnormals
 
 AGENTS, STEPS = 9, 16
@@ -233,12 +232,14 @@ def main() -> None:
     flush_subnormals()
     c, b = CITFConfig(), args.targets
     seqs, tokens = b * AGENTS, b * AGENTS * STEPS
+    priority_width = PriorityEncoder(c).lstm.input_size  # [h_bar ‖] S ‖ P
     with torch.inference_mode():
         peak = matmul_peak_gflops()
         per_op = median_us(lambda: hundred_adds(torch.zeros(1)), args.repeats) / 100
         calls = operator_calls(b)
         rows = (
-            recurrent_rows("LSTM", seqs, 2 * c.embed_dim, c.lstm_dim, args.repeats)
+            recurrent_rows("LSTM", seqs, 2 * c.embed_dim, c.lstm_dim, args.repeats)  # behaviour
+            + recurrent_rows("LSTM", seqs, priority_width, c.lstm_dim, args.repeats)  # priority
             + recurrent_rows("LSTM", b, c.lean_dim, c.decoder_dim, args.repeats)
             + recurrent_rows("LSTM", b, c.decoder_dim, c.decoder_dim, args.repeats)
             + recurrent_rows("GRU", b, c.lean_dim, 2 * c.lean_dim, args.repeats)
