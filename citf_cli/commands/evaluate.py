@@ -1,4 +1,4 @@
-"""``citf evaluate``: metrics of a model (or the cv / ca baselines) on data."""
+"""``citf evaluate``: metrics of a model (or the cv / ca / idm baselines) on data."""
 
 from __future__ import annotations
 
@@ -18,13 +18,14 @@ def register(sub: Any) -> None:
         help="RMSE at 1-5 s, ADE/FDE, minADE/minFDE, NLL and maneuver accuracy of a model",
         description=(
             "Evaluate an exported model folder, a training checkpoint, or the physics baselines "
-            "cv / ca. Data is a samples folder (its --split), a canonical table, or a native "
-            "source, cut into samples with the sampler and feature configuration the model was "
-            "trained with. The predicted trajectory is the most probable mode by the model's "
-            "own probabilities; only observed future points count."
+            "cv / ca / idm (lane following). Data is a samples folder (its --split), a "
+            "canonical table, or a native source, cut into samples with the sampler and "
+            "feature configuration the model was trained with. The predicted trajectory is "
+            "the most probable mode by the model's own probabilities; only observed future "
+            "points count."
         ),
     )
-    p.add_argument("--model", required=True, help="models/NAME, RUN/best.pt, cv or ca")
+    p.add_argument("--model", required=True, help="models/NAME, RUN/best.pt, cv, ca or idm")
     p.add_argument("--data", type=Path, required=True, help="samples folder, table or source")
     p.add_argument("--format", default=None, help=f"one of {', '.join(FORMATS)} (default: guess)")
     p.add_argument("--split", default="test", help="split of a samples folder (default test)")

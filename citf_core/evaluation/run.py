@@ -1,4 +1,4 @@
-"""``citf evaluate``: a model (exported, checkpoint, cv or ca) on samples or raw data.
+"""``citf evaluate``: a model (exported, checkpoint, cv, ca or idm) on samples or raw data.
 
 Raw data is cut into samples on the fly with the sampler and feature configuration that
 the model was trained with (from its manifest or checkpoint), so a model is always judged
@@ -24,7 +24,7 @@ from citf_core.sampling.missing import drop_and_refill
 from citf_core.sampling.shards import SampleTensors
 from citf_core.sampling.window import SampleArrays
 
-PHYSICS = ("cv", "ca")
+PHYSICS = ("cv", "ca", "idm")
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ def _configs(summary: dict[str, Any] | None, model: Any) -> tuple[SamplerConfig,
 
 
 def load_any_model(spec: str) -> LoadedModel:
-    """'cv' / 'ca', an exported model folder, or a training checkpoint file."""
+    """'cv' / 'ca' / 'idm', an exported model folder, or a training checkpoint file."""
     from citf_core.model.checkpoint import load_checkpoint
     from citf_core.model.loader import load_exported
     from citf_core.model.registry import build_model

@@ -174,3 +174,45 @@ class PhysicsConfig:
     def to_dict(self) -> dict[str, Any]:
         """JSON-able record (checkpoints and manifests)."""
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class IDMConfig:
+    """Lane following: the Intelligent Driver Model along the target's heading behind the
+    nearest vehicle ahead in its lane, the lateral velocity decaying to lane keeping.
+
+    IDM parameters are the textbook passenger-car values (Treiber and Kesting, Traffic Flow
+    Dynamics, table 11.2), not fitted; ``vehicle_length_m`` turns centre distances into
+    gaps (the inputs carry no sizes); a neighbour is in the lane within
+    ``lane_half_width_m`` of the target's lateral position; the desired speed is
+    ``free_speed_factor`` times the highest speed of the target's history. The spread is
+    as PhysicsConfig's.
+    """
+
+    history_steps: int = HISTORY_STEPS
+    future_steps: int = FUTURE_STEPS
+    dt_s: float = DT_S
+    sigma0_m: float = 0.3
+    sigma_growth_mps: float = 0.6
+    time_headway_s: float = 1.5
+    min_gap_m: float = 2.0
+    max_accel_mps2: float = 1.0
+    comfort_decel_mps2: float = 1.5
+    max_decel_mps2: float = 9.0
+    vehicle_length_m: float = 4.5
+    lane_half_width_m: float = 1.8
+    lateral_decay_s: float = 1.5
+    substeps: int = 4
+    free_speed_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        _check_positive(self)
+
+    @property
+    def n_modes(self) -> int:
+        """M = 1."""
+        return 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able record."""
+        return asdict(self)

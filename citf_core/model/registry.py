@@ -11,16 +11,23 @@ from typing import Any
 from torch import nn
 
 from citf_core.model.citf import CITF
-from citf_core.model.config import CITFConfig, LSTMBaselineConfig, PhysicsConfig, config_from_dict
+from citf_core.model.config import (
+    CITFConfig,
+    IDMConfig,
+    LSTMBaselineConfig,
+    PhysicsConfig,
+    config_from_dict,
+)
 from citf_core.model.lstm_baseline import LSTMBaseline
 from citf_core.model.normalization import Normalization
-from citf_core.model.physics import ConstantAcceleration, ConstantVelocity
+from citf_core.model.physics import ConstantAcceleration, ConstantVelocity, LaneFollowingIDM
 
 CONFIG_CLASSES: dict[str, type] = {
     "citf": CITFConfig,
     "lstm": LSTMBaselineConfig,
     "cv": PhysicsConfig,
     "ca": PhysicsConfig,
+    "idm": IDMConfig,
 }
 TRAINABLE_KINDS = ("citf", "lstm")
 
@@ -28,7 +35,8 @@ TRAINABLE_KINDS = ("citf", "lstm")
 def build_model(
     kind: str, config: dict[str, Any] | None = None, normalization: Normalization | None = None
 ) -> nn.Module:
-    """A fresh model of ``kind`` ("citf", "lstm", "cv", "ca"); config None means defaults."""
+    """A fresh model of ``kind`` ("citf", "lstm", "cv", "ca", "idm"); config None means
+    defaults."""
     if kind not in CONFIG_CLASSES:
         raise ValueError(f"unknown model kind {kind!r}; choose from {sorted(CONFIG_CLASSES)}")
     cfg = config_from_dict(CONFIG_CLASSES[kind], config or {})
@@ -36,12 +44,20 @@ def build_model(
         return CITF(cfg, normalization)
     if kind == "lstm":
         return LSTMBaseline(cfg, normalization)
+    if kind == "idm":
+        return LaneFollowingIDM(cfg)
     return ConstantVelocity(cfg) if kind == "cv" else ConstantAcceleration(cfg)
 
 
 def model_kind(model: nn.Module) -> str:
     """The kind name of a model built by :func:`build_model`."""
-    kinds = {CITF: "citf", LSTMBaseline: "lstm", ConstantVelocity: "cv", ConstantAcceleration: "ca"}
+    kinds = {
+        CITF: "citf",
+        LSTMBaseline: "lstm",
+        ConstantVelocity: "cv",
+        ConstantAcceleration: "ca",
+        LaneFollowingIDM: "idm",
+    }
     for cls, name in kinds.items():
         if type(model) is cls:
             return name
