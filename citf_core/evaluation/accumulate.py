@@ -1,11 +1,16 @@
-"""Running sums of the evaluation metrics over batches, and the final report dict."""
+"""Per-target metric statistics, their sums over batches, and the final report dict.
+
+Every reported metric is a ratio of two sums over targets (RMSE at a horizon: squared
+errors over observed points; ADE: per-target ADE over targets). Keeping the per-target
+terms (:func:`target_stats`) lets one code path give the plain report (sum over all
+targets) and the cross-validated one (sums per recording, resampled by the bootstrap).
+"""
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -18,22 +23,118 @@ from citf_core.evaluation.metrics import (
 )
 from citf_core.model.prediction import Prediction
 
+# Columns of a statistics row: per horizon the squared error and whether the point was
+# observed, then per-target terms and the target count.
+STAT_COLUMNS = (
+    *(f"sq_err_{h}s" for h in HORIZONS_S),
+    *(f"seen_{h}s" for h in HORIZONS_S),
+    "ade_m",
+    "fde_m",
+    "min_ade_m",
+    "min_fde_m",
+    "nll",
+    "lateral_correct",
+    "longitudinal_correct",
+    "targets",
+)
+_COL = {name: i for i, name in enumerate(STAT_COLUMNS)}
 
-@dataclass
+
+def target_stats(
+    pred: Prediction,
+    future_xy_m: Tensor,
+    future_mask: Tensor,
+    lateral: Tensor,
+    longitudinal: Tensor,
+    dt_s: float = 0.2,
+) -> np.ndarray:
+    """(B, len(STAT_COLUMNS)) float64 statistics per target; all zeros for a target with
+    no observed future point (it then counts nowhere)."""
+    keep = future_mask.any(dim=1)
+    err = displacement_m(pred.most_likely_xy_m(), future_xy_m)  # (B, F)
+    out = torch.zeros(err.shape[0], len(STAT_COLUMNS), dtype=torch.float64)
+    for h in HORIZONS_S:
+        step = round(h / dt_s) - 1
+        if step < future_mask.shape[1]:
+            seen = future_mask[:, step]
+            out[:, _COL[f"sq_err_{h}s"]] = torch.where(seen, err[:, step].double() ** 2, 0.0)
+            out[:, _COL[f"seen_{h}s"]] = seen.double()
+    ade, fde = ade_fde(err, future_mask)
+    min_ade, min_fde = min_over_modes(pred, future_xy_m, future_mask)
+    out[:, _COL["ade_m"]] = ade.double()
+    out[:, _COL["fde_m"]] = fde.double()
+    out[:, _COL["min_ade_m"]] = min_ade.double()
+    out[:, _COL["min_fde_m"]] = min_fde.double()
+    out[:, _COL["nll"]] = mixture_nll_per_point(pred, future_xy_m, future_mask).double()
+    out[:, _COL["lateral_correct"]] = (pred.lateral_prob.argmax(1) == lateral).double()
+    out[:, _COL["longitudinal_correct"]] = (
+        pred.longitudinal_prob.argmax(1) == longitudinal
+    ).double()
+    out[:, _COL["targets"]] = 1.0
+    out[~keep] = 0.0
+    return out.numpy()
+
+
+def metrics_of_sums(sums: np.ndarray) -> dict[str, Any]:
+    """Metric arrays of summed statistics (..., len(STAT_COLUMNS)): each value has the
+    leading shape of ``sums`` (a scalar for one row); NaN where nothing was observed."""
+    s = np.asarray(sums, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = s[..., _COL["targets"]]
+
+        def per_target(name: str) -> np.ndarray:
+            return np.where(n > 0, s[..., _COL[name]] / n, np.nan)
+
+        rmse = {}
+        for h in HORIZONS_S:
+            seen = s[..., _COL[f"seen_{h}s"]]
+            rmse[str(h)] = np.where(seen > 0, np.sqrt(s[..., _COL[f"sq_err_{h}s"]] / seen), np.nan)
+        return {
+            "rmse_m": rmse,
+            "ade_m": per_target("ade_m"),
+            "fde_m": per_target("fde_m"),
+            "min_ade_m": per_target("min_ade_m"),
+            "min_fde_m": per_target("min_fde_m"),
+            "nll": per_target("nll"),
+            "maneuver_accuracy": {
+                "lateral": per_target("lateral_correct"),
+                "longitudinal": per_target("longitudinal_correct"),
+            },
+        }
+
+
+def report_of_sums(sums: np.ndarray) -> dict[str, Any]:
+    """The metric dict of ``citf evaluate`` from one summed statistics row."""
+    sums = np.asarray(sums, dtype=np.float64)
+    metrics = _to_float(metrics_of_sums(sums))
+    if not sums[_COL["targets"]]:  # no target: ratios over zero targets report 0
+        for key in ("ade_m", "fde_m", "min_ade_m", "min_fde_m", "nll"):
+            metrics[key] = 0.0
+        metrics["maneuver_accuracy"] = {"lateral": 0.0, "longitudinal": 0.0}
+    return {
+        **metrics,
+        "samples": int(sums[_COL["targets"]]),
+        "points_at_horizon": {str(h): int(sums[_COL[f"seen_{h}s"]]) for h in HORIZONS_S},
+    }
+
+
+def _to_float(tree: Any) -> Any:
+    if isinstance(tree, dict):
+        return {k: _to_float(v) for k, v in tree.items()}
+    return float(tree)
+
+
 class MetricSums:
-    """Sums over all targets seen so far; ``result()`` gives the JSON metrics."""
+    """Sums of :func:`target_stats` over all targets seen so far; ``result()`` gives the
+    JSON metrics."""
 
-    dt_s: float = 0.2
-    samples: int = 0
-    sq_err: dict[int, float] = field(default_factory=lambda: dict.fromkeys(HORIZONS_S, 0.0))
-    seen: dict[int, int] = field(default_factory=lambda: dict.fromkeys(HORIZONS_S, 0))
-    ade: float = 0.0
-    fde: float = 0.0
-    min_ade: float = 0.0
-    min_fde: float = 0.0
-    nll: float = 0.0
-    lateral_correct: int = 0
-    longitudinal_correct: int = 0
+    def __init__(self, dt_s: float = 0.2) -> None:
+        self.dt_s = dt_s
+        self.sums = np.zeros(len(STAT_COLUMNS), dtype=np.float64)
+
+    @property
+    def samples(self) -> int:
+        return int(self.sums[_COL["targets"]])
 
     def add(
         self,
@@ -44,51 +145,12 @@ class MetricSums:
         longitudinal: Tensor,
     ) -> None:
         """Accumulate one batch; targets without any observed future point are skipped."""
-        keep = future_mask.any(dim=1)
-        if not keep.any():
-            return
-        pred = Prediction(*(getattr(pred, f)[keep] for f in pred.__dataclass_fields__))
-        fut, mask = future_xy_m[keep], future_mask[keep]
-        err = displacement_m(pred.most_likely_xy_m(), fut)
-        for h in HORIZONS_S:
-            step = round(h / self.dt_s) - 1
-            if step < mask.shape[1]:
-                self.sq_err[h] += float(err[mask[:, step], step].pow(2).sum())
-                self.seen[h] += int(mask[:, step].sum())
-        ade, fde = ade_fde(err, mask)
-        min_ade, min_fde = min_over_modes(pred, fut, mask)
-        self.samples += int(keep.sum())
-        self.ade += float(ade.sum())
-        self.fde += float(fde.sum())
-        self.min_ade += float(min_ade.sum())
-        self.min_fde += float(min_fde.sum())
-        self.nll += float(mixture_nll_per_point(pred, fut, mask).sum())
-        self.lateral_correct += int((pred.lateral_prob.argmax(1) == lateral[keep]).sum())
-        self.longitudinal_correct += int(
-            (pred.longitudinal_prob.argmax(1) == longitudinal[keep]).sum()
-        )
+        stats = target_stats(pred, future_xy_m, future_mask, lateral, longitudinal, self.dt_s)
+        self.sums += stats.sum(axis=0)
 
     def result(self) -> dict[str, Any]:
         """The metric dict of ``citf evaluate`` (NaN where nothing was observed)."""
-        n = max(self.samples, 1)
-
-        def rmse(h: int) -> float:
-            return math.sqrt(self.sq_err[h] / self.seen[h]) if self.seen[h] else float("nan")
-
-        return {
-            "rmse_m": {str(h): rmse(h) for h in HORIZONS_S},
-            "ade_m": self.ade / n,
-            "fde_m": self.fde / n,
-            "min_ade_m": self.min_ade / n,
-            "min_fde_m": self.min_fde / n,
-            "nll": self.nll / n,
-            "maneuver_accuracy": {
-                "lateral": self.lateral_correct / n,
-                "longitudinal": self.longitudinal_correct / n,
-            },
-            "samples": self.samples,
-            "points_at_horizon": {str(h): self.seen[h] for h in HORIZONS_S},
-        }
+        return report_of_sums(self.sums)
 
 
 @torch.no_grad()
@@ -102,3 +164,19 @@ def evaluate_batches(model: torch.nn.Module, batches: Any, dt_s: float = 0.2) ->
         pred = predict(model, batch)
         sums.add(pred, batch.future_xy_m, batch.future_mask, batch.lateral, batch.longitudinal)
     return sums.result()
+
+
+@torch.no_grad()
+def batch_target_stats(model: torch.nn.Module, batches: Any, dt_s: float = 0.2) -> np.ndarray:
+    """(targets, len(STAT_COLUMNS)) statistics of ``model`` over an iterable of Batch, in
+    the batches' order (rows of targets without a future are zeros)."""
+    from citf_core.model.inputs import predict
+
+    model.eval()
+    rows = [
+        target_stats(
+            predict(model, b), b.future_xy_m, b.future_mask, b.lateral, b.longitudinal, dt_s
+        )
+        for b in batches
+    ]
+    return np.concatenate(rows) if rows else np.zeros((0, len(STAT_COLUMNS)))

@@ -81,7 +81,15 @@ class TrainConfig:
                 raise ValueError(f"{path}: cannot read config: {exc}") from exc
             if not isinstance(data, dict):
                 raise ValueError(f"{path}: config must be a JSON object")
+        return TrainConfig.from_dict(data, **overrides)
+
+    @staticmethod
+    def from_dict(data: dict[str, Any], **overrides: Any) -> tuple[TrainConfig, dict[str, Any]]:
+        """As :meth:`from_file`, from an already parsed JSON object."""
+        data = dict(data)
         model_config = data.pop("model_config", {}) or {}
+        if not isinstance(model_config, dict):
+            raise ValueError("model_config must be a JSON object")
         known = {f.name for f in fields(TrainConfig)}
         unknown = sorted(set(data) - known)
         if unknown:

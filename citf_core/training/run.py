@@ -36,7 +36,7 @@ def read_samples_manifest(samples_dir: Path) -> dict[str, Any]:
     return manifest
 
 
-def _check_same_windows(manifests: dict[str, dict[str, Any]]) -> None:
+def check_same_windows(manifests: dict[str, dict[str, Any]]) -> None:
     """ValueError unless every samples folder cut its windows with one sampler and one
     feature configuration (their tensors are concatenated, their configuration recorded)."""
     first_dir, first = next(iter(manifests.items()))
@@ -124,22 +124,44 @@ def train_run(
     already holds a run is refused, or with ``replace`` cleared of that run's files first.
     """
     manifests = {str(d): read_samples_manifest(d) for d in {*data_dirs, *val_dirs}}
-    _check_same_windows(manifests)
+    check_same_windows(manifests)
     if not resume:
         _clear_run(out_dir, replace)
+    train, val = load_splits(data_dirs, "train"), load_splits(val_dirs, "val")
+    first = next(iter(manifests.values()))
+    described = {"data": [str(d) for d in data_dirs], "val_data": [str(d) for d in val_dirs]}
+    return fit_samples(
+        train, val, out_dir, cfg, model_config, first, described, resume=resume, init=init
+    )
+
+
+def fit_samples(
+    train: SampleTensors,
+    val: SampleTensors,
+    out_dir: Path,
+    cfg: TrainConfig,
+    model_config: dict[str, Any],
+    manifest: dict[str, Any],
+    described: dict[str, Any],
+    resume: bool = False,
+    init: Path | None = None,
+) -> dict[str, Any]:
+    """Train on in-memory samples and return the summary (also out_dir/summary.json).
+
+    manifest: the samples' manifest (its sampler and feature configuration are recorded);
+    described: what the data was, recorded in the summary as is.
+    """
     world = init_world()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     out_dir.mkdir(parents=True, exist_ok=True)
-    train, val = load_splits(data_dirs, "train"), load_splits(val_dirs, "val")
     summary = {
         "train_config": cfg.to_dict(),
         "train_samples": len(train),
         "val_samples": len(val),
-        "data": [str(d) for d in data_dirs],
-        "val_data": [str(d) for d in val_dirs],
-        "sampler": next(iter(manifests.values()))["sampler"],
-        "features": next(iter(manifests.values())).get("features"),
+        **described,
+        "sampler": manifest["sampler"],
+        "features": manifest.get("features"),
         "world_size": world.size,
         "device": str(world.device),
         "torch_threads": torch.get_num_threads(),

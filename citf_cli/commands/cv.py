@@ -1,0 +1,70 @@
+"""``citf cv``: cross-validated evaluation of a recipe, folds by recording group."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from citf_cli.errors import CliError, one_line
+
+
+def register(sub: Any) -> None:
+    """Add the ``cv`` subcommand."""
+    p = sub.add_parser(
+        "cv",
+        help="cross-validate a recipe (k folds by recording group, bootstrap intervals)",
+        description=(
+            "Split every domain of the protocol (highway, urban) into k folds of neighbouring "
+            "recording groups; train the recipe once per fold on the other folds (holding one "
+            "out to choose the checkpoint when it selects 'best') and score it on its fold. "
+            "The report gives per domain RMSE at 1-5 s, ADE/FDE, minADE/minFDE, NLL and "
+            "maneuver accuracy, the points at each horizon, intervals from a bootstrap over "
+            "recordings, and ratios to constant velocity on the same windows. Resumable: "
+            "folds with a result are not run again."
+        ),
+    )
+    p.add_argument("--protocol", type=Path, required=True, help="protocol JSON (domains, folds)")
+    p.add_argument("--recipe", required=True, help="recipe JSON, or cv / ca / idm")
+    p.add_argument("--out", type=Path, required=True, help="run folder (cv.json is written there)")
+    p.add_argument("--folds", type=int, default=None, help="k (default: the protocol's)")
+    p.add_argument(
+        "--run-folds", default=None, help="comma-separated test folds to run (screening)"
+    )
+    p.add_argument("--jobs", type=int, default=1, help="folds trained at once (processes)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads per fold process")
+    p.set_defaults(handler=run)
+
+
+def _fold_list(text: str | None) -> list[int] | None:
+    if text is None:
+        return None
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise CliError(f"--run-folds must be comma-separated integers, got {text!r}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``citf cv``."""
+    from citf_core.crossval import Protocol, Recipe, run_cv
+    from citf_core.crossval.report import markdown_summary
+    from citf_core.runtime import limit_blas_threads
+
+    if args.jobs < 1 or args.threads < 1:
+        raise CliError(f"--jobs and --threads must be at least 1, got {args.jobs}, {args.threads}")
+    if not args.protocol.is_file():
+        raise CliError(f"--protocol {args.protocol}: no such file")
+    folds = _fold_list(args.run_folds)
+    if args.out.exists() and not args.out.is_dir():
+        raise CliError(f"--out {args.out} is a file")
+    limit_blas_threads(args.threads)
+    try:
+        protocol = Protocol.from_file(args.protocol, folds=args.folds)
+        recipe = Recipe.from_spec(args.recipe)
+        report = run_cv(protocol, recipe, args.out, folds, args.jobs, args.threads)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise CliError(one_line(exc)) from exc
+    print(markdown_summary(report))
+    print(f"wrote {args.out / 'cv.json'}")
+    return 0

@@ -1,0 +1,88 @@
+"""The windows of each domain with their recording group and fold."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from citf_core.crossval.protocol import Domain
+from citf_core.evaluation.folds import assign_folds, is_derived, recording_group
+from citf_core.sampling.shards import SPLITS, SampleTensors, load_split
+from citf_core.training.run import check_same_windows, concat, read_samples_manifest
+
+
+def subset(samples: SampleTensors, index: np.ndarray) -> SampleTensors:
+    """The windows ``index`` (int array) of ``samples``."""
+    idx = torch.from_numpy(np.asarray(index, dtype=np.int64))
+    return SampleTensors({k: v[idx] for k, v in samples.tensors.items()}, samples.recording[index])
+
+
+def load_all_splits(folder: Path) -> SampleTensors:
+    """Every window of a samples folder, whatever split it was written to."""
+    parts = [load_split(folder, s) for s in SPLITS if any((folder / s).glob("shard-*.npz"))]
+    if not parts:
+        raise ValueError(f"{folder}: holds no samples")
+    return concat(parts)
+
+
+def read_manifests(folders: Iterable[Path]) -> dict[str, Any]:
+    """The first manifest of ``folders``, after checking all were cut alike."""
+    manifests = {str(f): read_samples_manifest(f) for f in folders}
+    check_same_windows(manifests)
+    return next(iter(manifests.values()))
+
+
+@dataclass(frozen=True)
+class DomainData:
+    """All windows of one domain. fold: (W,) the fold of each window's group;
+    derived: (W,) True for augmented copies (trained on with their group, never scored)."""
+
+    name: str
+    samples: SampleTensors
+    fold: np.ndarray
+    derived: np.ndarray
+    groups_of_fold: dict[int, list[str]]
+
+    def windows(self, folds: Iterable[int], derived: bool) -> np.ndarray:
+        """Indices of the windows in ``folds`` (augmented copies only if ``derived``)."""
+        chosen = np.isin(self.fold, list(folds))
+        if not derived:
+            chosen &= ~self.derived
+        return np.flatnonzero(chosen)
+
+
+def load_domain(domain: Domain, k: int) -> DomainData:
+    """The domain's windows with their folds; ValueError if a recording matches no group
+    or the groups cannot fill k folds."""
+    for folder in domain.samples:
+        if not folder.is_dir():
+            raise ValueError(f"domain {domain.name}: samples folder {folder} does not exist")
+    samples = concat([load_all_splits(f) for f in domain.samples])
+    names = np.unique(samples.recording)
+    try:
+        group = {str(r): recording_group(str(r), domain.group_regex) for r in names}
+    except ValueError as exc:
+        raise ValueError(f"domain {domain.name}: {exc}") from None
+    originals = {group[str(r)] for r in names if not is_derived(str(r))}
+    try:
+        fold_of = assign_folds(originals, k)
+    except ValueError as exc:
+        raise ValueError(f"domain {domain.name}: {exc}") from None
+    orphans = sorted({g for g in group.values() if g not in fold_of})
+    if orphans:
+        raise ValueError(
+            f"domain {domain.name}: augmented recordings of groups {orphans} "
+            "have no original in the data"
+        )
+    fold_of_recording = {r: fold_of[g] for r, g in group.items()}
+    fold = np.array([fold_of_recording[str(r)] for r in samples.recording], dtype=np.int64)
+    derived = np.array([is_derived(str(r)) for r in samples.recording], dtype=bool)
+    groups_of_fold: dict[int, list[str]] = {i: [] for i in range(k)}
+    for g, i in fold_of.items():
+        groups_of_fold[i].append(g)
+    return DomainData(domain.name, samples, fold, derived, groups_of_fold)

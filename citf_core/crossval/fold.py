@@ -1,0 +1,174 @@
+"""One fold: train the recipe on the other folds, score it and CV on this fold's windows.
+
+A fold's result is ``fold-<i>/result.npz`` (per domain: recording names and the
+per-recording statistics of the model and of constant velocity) plus ``result.json``
+(costs); a fold with a result is not run again, and an interrupted stage resumes from its
+``state.pt``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from citf_core.crossval.data import DomainData, load_all_splits, read_manifests, subset
+from citf_core.crossval.protocol import REAL, Protocol, Recipe, Stage
+from citf_core.evaluation.accumulate import STAT_COLUMNS, batch_target_stats
+from citf_core.model.registry import build_model
+from citf_core.sampling.shards import SampleTensors
+from citf_core.training.config import TrainConfig
+from citf_core.training.run import concat, fit_samples
+
+RESULT_FILE, COST_FILE, DONE_FILE = "result.npz", "result.json", "done.json"
+VAL_WINDOWS_WITHOUT_FOLD = 2048  # logged only, when no inner fold is held out
+EVAL_BATCH = 512
+
+
+def fold_dir(out_dir: Path, fold: int) -> Path:
+    return out_dir / f"fold-{fold}"
+
+
+def training_folds(k: int, fold: int, select: str) -> tuple[list[int], int | None]:
+    """(training folds, inner validation fold or None) of test fold ``fold``: with
+    select "best" the next fold (cyclically) is held out to choose the checkpoint."""
+    val = (fold + 1) % k if select == "best" else None
+    return [i for i in range(k) if i not in (fold, val)], val
+
+
+def _stage_data(
+    stage: Stage, domains: list[DomainData], train_folds: list[int], extra: dict[str, Any]
+) -> SampleTensors:
+    parts = []
+    for entry in stage.data:
+        if entry == REAL:
+            parts += [subset(d.samples, d.windows(train_folds, derived=True)) for d in domains]
+        else:
+            if entry not in extra:
+                extra[entry] = load_all_splits(Path(entry))
+            parts.append(extra[entry])
+    return concat(parts)
+
+
+def _validation(
+    domains: list[DomainData], val_fold: int | None, train: SampleTensors, seed: int
+) -> SampleTensors:
+    if val_fold is not None:
+        return concat([subset(d.samples, d.windows([val_fold], derived=False)) for d in domains])
+    g = torch.Generator().manual_seed(seed)
+    pick = torch.randperm(len(train), generator=g)[:VAL_WINDOWS_WITHOUT_FOLD].numpy()
+    return subset(train, np.sort(pick))
+
+
+def train_stages(
+    recipe: Recipe,
+    domains: list[DomainData],
+    fold: int | None,
+    k: int,
+    out_dir: Path,
+    manifest: dict[str, Any],
+) -> Path:
+    """Run the recipe's stages for test fold ``fold`` and return the checkpoint chosen.
+
+    fold None runs only the leading stages that use no fold data (they are shared by all
+    folds, in ``out_dir/shared``). A stage with done.json is not trained again.
+    """
+    train_folds, val_fold = training_folds(k, fold if fold is not None else 0, recipe.select)
+    init: Path | None = None
+    extra: dict[str, Any] = {}
+    for i, stage in enumerate(recipe.stages):
+        shared = not any(s.uses_folds for s in recipe.stages[: i + 1])
+        if fold is None and not shared:
+            break
+        where = out_dir / "shared" if shared else fold_dir(out_dir, fold)  # type: ignore[arg-type]
+        stage_dir = where / f"stage-{i}"
+        pick = "last.pt" if shared or recipe.select == "last" else "best.pt"
+        if not (stage_dir / DONE_FILE).exists():
+            train = _stage_data(stage, domains, train_folds, extra)
+            cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
+            val = _validation(domains, None if shared else val_fold, train, cfg.seed)
+            described = {
+                "data": list(stage.data),
+                "cv_fold": fold,
+                "train_folds": train_folds,
+                "val_fold": None if shared else val_fold,
+            }
+            resume = (stage_dir / "state.pt").exists()
+            summary = fit_samples(
+                train,
+                val,
+                stage_dir,
+                cfg,
+                model_config,
+                manifest,
+                described,
+                resume=resume,
+                init=init,
+            )
+            (stage_dir / DONE_FILE).write_text(json.dumps({"train_s": summary["train_s"]}) + "\n")
+        init = stage_dir / pick
+    assert init is not None or fold is None
+    return init  # type: ignore[return-value]
+
+
+def _stats(model: torch.nn.Module, samples: SampleTensors, dt_s: float) -> np.ndarray:
+    batches = (samples.batch(slice(i, i + EVAL_BATCH)) for i in range(0, len(samples), EVAL_BATCH))
+    return batch_target_stats(model, batches, dt_s)
+
+
+def per_recording(stats: np.ndarray, recording: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(names (R,), summed statistics (R, S)) of per-window ``stats`` (W, S)."""
+    names, inverse = np.unique(recording, return_inverse=True)
+    sums = np.zeros((names.size, stats.shape[1]), dtype=np.float64)
+    np.add.at(sums, inverse, stats)
+    return names, sums
+
+
+def run_fold(
+    protocol: Protocol, recipe: Recipe, domains: list[DomainData], fold: int, out_dir: Path
+) -> Path:
+    """Train (if the recipe trains) and score fold ``fold``; returns its result file."""
+    from citf_core.model.checkpoint import load_checkpoint
+
+    here = fold_dir(out_dir, fold)
+    if (here / RESULT_FILE).exists():
+        return here / RESULT_FILE
+    start = time.monotonic()
+    manifest = read_manifests([f for d in protocol.domains for f in d.samples])
+    dt_s = float(manifest["sampler"].get("dt_s", 0.2))
+    if recipe.trained:
+        chosen = recipe.train_domains or tuple(d.name for d in domains)
+        trained_on = [d for d in domains if d.name in chosen]
+        model = load_checkpoint(
+            train_stages(recipe, trained_on, fold, protocol.folds, out_dir, manifest)
+        ).model
+    else:
+        model = build_model(recipe.model)
+    train_s = time.monotonic() - start
+    reference = build_model("cv")
+    arrays: dict[str, np.ndarray] = {"columns": np.array(STAT_COLUMNS)}
+    for d in domains:
+        test = subset(d.samples, d.windows([fold], derived=False))
+        names, model_sums = per_recording(_stats(model, test, dt_s), test.recording)
+        _, ref_sums = per_recording(_stats(reference, test, dt_s), test.recording)
+        arrays |= {
+            f"{d.name}/recordings": names,
+            f"{d.name}/model": model_sums,
+            f"{d.name}/reference": ref_sums,
+        }
+    here.mkdir(parents=True, exist_ok=True)
+    cost = {
+        "fold": fold,
+        "train_and_load_s": round(train_s, 1),
+        "total_s": round(time.monotonic() - start, 1),
+        "torch_threads": torch.get_num_threads(),
+    }
+    (here / COST_FILE).write_text(json.dumps(cost, indent=2) + "\n")
+    partial = here / f".{RESULT_FILE}.partial.npz"
+    np.savez(partial, **arrays)  # type: ignore[arg-type]
+    partial.rename(here / RESULT_FILE)
+    return here / RESULT_FILE

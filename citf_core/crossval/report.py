@@ -1,0 +1,110 @@
+"""The cross-validated report: fold results pooled per domain, bootstrap intervals over
+recordings, ratios to constant velocity on the same windows, per-fold points, costs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from citf_core.crossval.fold import COST_FILE, RESULT_FILE, fold_dir
+from citf_core.crossval.protocol import Protocol, Recipe
+from citf_core.evaluation.accumulate import STAT_COLUMNS, report_of_sums
+from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
+
+RATIO_KEYS = ("rmse_m", "ade_m", "fde_m", "min_ade_m", "min_fde_m")
+
+
+def _domain_report(protocol: Protocol, results: list[Any], domain: str) -> dict[str, Any]:
+    names = np.concatenate([r[f"{domain}/recordings"] for r in results])
+    model = np.concatenate([r[f"{domain}/model"] for r in results])
+    reference = np.concatenate([r[f"{domain}/reference"] for r in results])
+    if len(set(names.tolist())) != names.size:
+        raise ValueError(f"domain {domain}: a recording was scored in two folds")
+    if not names.size:
+        raise ValueError(f"domain {domain}: no recording was scored")
+    counts = draw_counts(names.size, protocol.draws, protocol.seed)
+    full = bootstrap_report(model, counts, protocol.level, reference=reference)
+    ratio = {k: v for k, v in full.pop("ratio_to_reference").items() if k in RATIO_KEYS}
+    cv_report = report_of_sums(reference.sum(axis=0))
+    return {
+        "recordings": int(names.size),
+        "windows": full.pop("samples"),
+        "points_at_horizon": full.pop("points_at_horizon"),
+        "metrics": full["metrics"],
+        "ratio_to_cv": ratio,
+        "cv_on_same_windows": {k: cv_report[k] for k in ("rmse_m", "ade_m", "fde_m")},
+    }
+
+
+def _per_fold(results: list[Any], folds: list[int], domain: str) -> list[dict[str, Any]]:
+    rows = []
+    for fold, r in zip(folds, results, strict=True):
+        rep = report_of_sums(r[f"{domain}/model"].sum(axis=0))
+        rows.append(
+            {
+                "fold": fold,
+                "windows": rep["samples"],
+                "rmse_m": rep["rmse_m"],
+                "ade_m": rep["ade_m"],
+                "fde_m": rep["fde_m"],
+            }
+        )
+    return rows
+
+
+def cv_report(
+    protocol: Protocol,
+    recipe: Recipe,
+    out_dir: Path,
+    folds: list[int],
+    groups: dict[str, dict[int, list[str]]],
+    wall_s: float,
+) -> dict[str, Any]:
+    """The JSON report of the folds ``folds`` (all k unless screening) under ``out_dir``."""
+    results = [np.load(fold_dir(out_dir, f) / RESULT_FILE) for f in folds]
+    for f, r in zip(folds, results, strict=True):
+        if tuple(r["columns"].tolist()) != STAT_COLUMNS:
+            raise ValueError(f"{fold_dir(out_dir, f)}: written by another version; remove it")
+    costs = [json.loads((fold_dir(out_dir, f) / COST_FILE).read_text()) for f in folds]
+    domains = [d.name for d in protocol.domains]
+    return {
+        "recipe": recipe.to_dict(),
+        "protocol": protocol.to_dict(),
+        "folds_scored": folds,
+        "complete": len(folds) == protocol.folds,
+        "fold_groups": {d: {str(i): g for i, g in groups[d].items()} for d in domains},
+        "domains": {
+            d: {**_domain_report(protocol, results, d), "per_fold": _per_fold(results, folds, d)}
+            for d in domains
+        },
+        "cost": {"wall_s": round(wall_s, 1), "folds": costs},
+    }
+
+
+def markdown_summary(report: dict[str, Any]) -> str:
+    """Per domain one row: RMSE per horizon with its interval, ADE, FDE, ratios to CV."""
+    lines = []
+    for name, d in report["domains"].items():
+        m, r = d["metrics"], d["ratio_to_cv"]
+        rmse = " / ".join(_fmt(m["rmse_m"][h]) for h in m["rmse_m"])
+        points = " / ".join(str(p) for p in d["points_at_horizon"].values())
+        lines.append(
+            f"{name}: {d['recordings']} recordings, {d['windows']} windows, points {points}\n"
+            f"  RMSE 1-5 s {rmse} m\n"
+            f"  ADE {_fmt(m['ade_m'])} m, FDE {_fmt(m['fde_m'])} m, "
+            f"minADE {_fmt(m['min_ade_m'])} m\n"
+            f"  / CV: RMSE 5 s {_fmt(r['rmse_m']['5'], 3)}, ADE {_fmt(r['ade_m'], 3)}"
+        )
+    return "\n".join(lines)
+
+
+def _fmt(entry: dict[str, Any], digits: int = 2) -> str:
+    value, (low, high) = entry["value"], entry["ci"]
+    if value is None:
+        return "n/a"
+    if low is None:
+        return f"{value:.{digits}f}"
+    return f"{value:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"

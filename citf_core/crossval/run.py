@@ -1,0 +1,89 @@
+"""``citf cv``: check everything, run the folds (in parallel processes), write the report."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from citf_core.crossval.data import DomainData, load_domain, read_manifests
+from citf_core.crossval.fold import run_fold, train_stages
+from citf_core.crossval.protocol import REAL, Protocol, Recipe
+from citf_core.crossval.report import cv_report
+
+REPORT_FILE = "cv.json"
+
+
+def _check(protocol: Protocol, recipe: Recipe, folds: list[int]) -> list[DomainData]:
+    """Load every domain and refuse what would fail later: bad folds, unknown training
+    domains, extra samples cut unlike the domains'."""
+    bad = [f for f in folds if not 0 <= f < protocol.folds]
+    if bad or not folds or len(set(folds)) != len(folds):
+        raise ValueError(f"folds to run must be distinct, in 0..{protocol.folds - 1}: {folds}")
+    names = [d.name for d in protocol.domains]
+    unknown = sorted(set(recipe.train_domains or ()) - set(names))
+    if unknown:
+        raise ValueError(f"recipe {recipe.name}: train_domains {unknown} not in {names}")
+    if recipe.trained and recipe.select == "best" and protocol.folds < 3:
+        raise ValueError("select 'best' holds out an inner fold: it needs at least 3 folds")
+    extra = [Path(e) for s in recipe.stages for e in s.data if e != REAL]
+    for folder in extra:
+        if not folder.is_dir():
+            raise ValueError(f"recipe {recipe.name}: samples folder {folder} does not exist")
+    read_manifests([*(f for d in protocol.domains for f in d.samples), *extra])
+    return [load_domain(d, protocol.folds) for d in protocol.domains]
+
+
+def _fold_worker(
+    protocol: Protocol, recipe: Recipe, fold: int, out_dir: Path, threads: int
+) -> Path:
+    import torch
+
+    from citf_core.runtime import limit_blas_threads
+
+    limit_blas_threads(threads)
+    torch.set_num_threads(threads)
+    domains = [load_domain(d, protocol.folds) for d in protocol.domains]
+    return run_fold(protocol, recipe, domains, fold, out_dir)
+
+
+def run_cv(
+    protocol: Protocol,
+    recipe: Recipe,
+    out_dir: Path,
+    folds: list[int] | None = None,
+    jobs: int = 1,
+    threads: int = 1,
+) -> dict[str, Any]:
+    """Cross-validate ``recipe``; returns the report (also ``out_dir/cv.json``).
+
+    folds: the test folds to run (all by default; fewer for quick screening). jobs: folds
+    run at once, each in its own process with ``threads`` torch threads. Resumable: folds
+    with a result and stages marked done are not run again.
+    """
+    folds = list(range(protocol.folds)) if folds is None else folds
+    domains = _check(protocol, recipe, folds)
+    start = time.monotonic()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "recipe.json").write_text(json.dumps(recipe.to_dict(), indent=2) + "\n")
+    if recipe.trained:  # stages that use no fold data run once, before the folds
+        manifest = read_manifests([f for d in protocol.domains for f in d.samples])
+        train_stages(recipe, domains, None, protocol.folds, out_dir, manifest)
+    if jobs <= 1:
+        for fold in folds:
+            run_fold(protocol, recipe, domains, fold, out_dir)
+    else:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            futures = [
+                pool.submit(_fold_worker, protocol, recipe, f, out_dir, threads) for f in folds
+            ]
+            for future in futures:
+                future.result()
+    groups = {d.name: d.groups_of_fold for d in domains}
+    report = cv_report(protocol, recipe, out_dir, folds, groups, time.monotonic() - start)
+    (out_dir / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
+    return report

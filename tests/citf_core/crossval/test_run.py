@@ -1,0 +1,96 @@
+"""A cross-validation end to end on a tiny two-domain data set made by the real pipeline."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from citf_core.crossval import Protocol, Recipe, run_cv
+from citf_core.crossval.fold import RESULT_FILE, fold_dir
+from citf_core.crossval.protocol import Stage
+from citf_core.features import FeatureConfig
+from citf_core.sampling import SamplerConfig
+from citf_core.sampling.pipeline import SplitRule, write_samples
+from tests.citf_core.sampling.test_pipeline import _table
+from tests.citf_core.training.conftest import TINY_CITF
+
+HIGHWAY = [f"hw-{n}_{k}" for n in (1, 2, 3, 4) for k in (1, 2)] + ["hw-1_1~mirror"]
+URBAN = [f"city-{n}" for n in (1, 2, 3)]
+
+
+@pytest.fixture(scope="module")
+def domains(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    out = {}
+    for name, recordings in (("highway", HIGHWAY), ("urban", URBAN)):
+        folder = tmp_path_factory.mktemp(name)
+        recs = [(r, _table(r, n=3, seconds=12.0)) for r in recordings]
+        write_samples(recs, folder, SamplerConfig(), FeatureConfig(), SplitRule(), stride=4)
+        out[name] = folder
+    return out
+
+
+def _protocol(domains: dict[str, Path], folds: int = 3) -> Protocol:
+    from citf_core.crossval.protocol import Domain
+
+    return Protocol(
+        (
+            Domain("highway", (domains["highway"],), r"hw-(\d+)_"),
+            Domain("urban", (domains["urban"],), r"city-(\d+)"),
+        ),
+        folds=folds,
+        draws=200,
+    )
+
+
+def test_physics_recipe_scores_every_recording_once(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    report = run_cv(_protocol(domains), Recipe("idm", "idm"), tmp_path / "idm")
+    hw = report["domains"]["highway"]
+    assert hw["recordings"] == 8  # the mirrored copy is never scored
+    assert sum(f["windows"] for f in hw["per_fold"]) == hw["windows"]
+    assert report["fold_groups"]["highway"] == {"0": ["1", "2"], "1": ["3"], "2": ["4"]}
+    assert report["domains"]["urban"]["recordings"] == 3
+    # the tracks move at constant velocity: CV is exact, the IDM brakes for its leader
+    assert hw["cv_on_same_windows"]["ade_m"] == pytest.approx(0.0, abs=1e-4)
+    assert hw["metrics"]["ade_m"]["value"] > 0.1
+    for h, entry in hw["metrics"]["rmse_m"].items():
+        if hw["points_at_horizon"][h]:
+            assert entry["ci"][0] <= entry["value"] <= entry["ci"][1]
+    assert json.loads((tmp_path / "idm" / "cv.json").read_text()) == report
+
+
+def test_trained_recipe_runs_per_fold_and_resumes(domains: dict[str, Path], tmp_path: Path) -> None:
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    recipe = Recipe("tiny", "citf", (Stage(("real",), train),))
+    out = tmp_path / "tiny"
+    report = run_cv(_protocol(domains), recipe, out, folds=[0, 2])
+    assert report["folds_scored"] == [0, 2] and not report["complete"]
+    summary = json.loads((fold_dir(out, 0) / "stage-0" / "summary.json").read_text())
+    assert summary["train_folds"] == [2] and summary["val_fold"] == 1  # test 0, inner val 1
+    # the fold's training windows: groups of fold 2 (hw 4, city 3) only, no test window
+    scored = np.load(fold_dir(out, 0) / RESULT_FILE)
+    assert set(scored["highway/recordings"]) == {"hw-1_1", "hw-1_2", "hw-2_1", "hw-2_2"}
+    before = (fold_dir(out, 0) / RESULT_FILE).stat().st_mtime_ns
+    again = run_cv(_protocol(domains), recipe, out, folds=[0, 2])
+    assert (fold_dir(out, 0) / RESULT_FILE).stat().st_mtime_ns == before  # not rerun
+    assert again["domains"] == report["domains"]
+
+
+def test_bad_protocols_are_refused_before_anything_is_written(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "bad"
+    with pytest.raises(ValueError, match="domain urban: 3 recording groups cannot fill 4 folds"):
+        run_cv(_protocol(domains, folds=4), Recipe("cv", "cv"), out)
+    from citf_core.crossval.protocol import Domain
+
+    wrong = Protocol((Domain("highway", (domains["highway"],), r"US101-(\d+)_"),), folds=2)
+    with pytest.raises(ValueError, match="does not match the group regex"):
+        run_cv(wrong, Recipe("cv", "cv"), out)
+    with pytest.raises(ValueError, match="folds to run"):
+        run_cv(_protocol(domains), Recipe("cv", "cv"), out, folds=[3])
+    assert not out.exists()
