@@ -16,7 +16,7 @@ from citf_cli.data_balance import add_val_groups
 from citf_cli.data_samples import add_samples
 from citf_cli.errors import CliError, one_line
 
-FORMATS = ("ngsim", "highd", "commonroad", "sumo")
+FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 TABLE_SUFFIXES = (".parquet", ".csv")
 
 

@@ -65,7 +65,8 @@ def make_samples(
     stride: int = 5,
     chunk_frames: int = 500,
 ) -> Iterator[SampleSet]:
-    """Samples of every vehicle with a full history at every frame k with k % stride == 0."""
+    """Samples at every frame k with k % stride == 0 of every vehicle with a full history
+    that ``rec.target_ids`` allows (every vehicle when it is None)."""
     if rec.size == 0:
         return
     h, f, m = sampler.history_steps, sampler.future_steps, sampler.maneuver_steps
@@ -76,8 +77,9 @@ def make_samples(
     for a in range(first, last + 1, chunk_frames):
         b = min(a + chunk_frames, last + 1)
         block = _block(rec, a - max(warmup, m), b + max(f, m), features)
+        allowed = np.isin(block.ids, block.ids if rec.target_ids is None else rec.target_ids)
         for k in range(a + (-a) % stride, b, stride):
-            samples = _samples_at(block, k, rec, sampler)
+            samples = _samples_at(block, k, rec, sampler, allowed)
             if samples is not None:
                 yield samples
 
@@ -98,12 +100,15 @@ def _block(rec: GridRecording, lo: int, hi: int, features: FeatureConfig) -> _Bl
     return _Block(lo, ids, present, dense[0], dense[1], heading, lane)
 
 
-def _samples_at(block: _Block, k: int, rec: GridRecording, cfg: SamplerConfig) -> SampleSet | None:
+def _samples_at(
+    block: _Block, k: int, rec: GridRecording, cfg: SamplerConfig, allowed: np.ndarray
+) -> SampleSet | None:
+    """Samples at frame k of the block's vehicles that may be targets (``allowed``: (V,))."""
     h, f = cfg.history_steps, cfg.future_steps
     now = k - block.k0
     hist = slice(now - h + 1, now + 1)
     rows = np.flatnonzero(block.present[:, now])
-    full = block.present[rows, hist].all(axis=1) & block.present[rows, now + 1]
+    full = block.present[rows, hist].all(axis=1) & block.present[rows, now + 1] & allowed[rows]
     if not full.any():
         return None
     scene = SceneHistory(

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from citf_core.data.car_following import follower_track_ids
 from citf_core.sampling.grid import EDGE_TOL, resample
 
 GRID_CHANNELS = 7  # x, y, vx, vy, ax, ay, unwrapped heading
@@ -19,6 +20,8 @@ class GridRecording:
     Rows are sorted by (vehicle, k); each track is contiguous in k.
     vehicle_id: (R,) int64. k: (R,) int64 grid index. kinematics: (R, 6) world frame.
     heading_rad: (R,). lane: (R,) float lane id, NaN where unknown.
+    target_ids: (N,) int64 the vehicles that may be targets of windows, None for all; the
+    others are still neighbours and count in the scene's features.
     """
 
     name: str
@@ -28,6 +31,7 @@ class GridRecording:
     kinematics: np.ndarray
     heading_rad: np.ndarray
     lane: np.ndarray
+    target_ids: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -75,8 +79,12 @@ def grid_recording(
 
 
 def grid_recording_of_table(name: str, df: Any, dt_s: float) -> GridRecording:
-    """:func:`grid_recording` of the rows of one recording of a canonical table (DataFrame)."""
-    return grid_recording(
+    """:func:`grid_recording` of the rows of one recording of a canonical table (DataFrame).
+
+    A car-following recording (named by :mod:`citf_core.data.car_following`) may have only
+    its follower as a target.
+    """
+    rec = grid_recording(
         name,
         df["t"].to_numpy(np.float64),
         df["vehicle_id"].to_numpy(np.int64),
@@ -85,3 +93,4 @@ def grid_recording_of_table(name: str, df: Any, dt_s: float) -> GridRecording:
         df["lane_id"].astype("Float64").to_numpy(np.float64, na_value=np.nan),
         dt_s,
     )
+    return replace(rec, target_ids=follower_track_ids(name, rec.vehicle_id))

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from citf_core.data.sources.base import ConversionReport, TrackSource
 
-NATIVE_FORMATS = ("ngsim", "highd", "commonroad", "sumo")
+NATIVE_FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 
 
 def make_source(
@@ -26,6 +26,10 @@ def make_source(
         from citf_core.data.sources.commonroad import CommonRoadSource
 
         return CommonRoadSource(progress=progress)
+    if fmt == "i80-carfollowing":
+        from citf_core.data.sources.i80_carfollowing import I80CarFollowingSource
+
+        return I80CarFollowingSource(progress=progress)
     if fmt == "sumo":
         from citf_core.data.sources.sumo_fcd import (
             SumoFcdSource,
