@@ -42,6 +42,11 @@ def add_samples(sub: Any) -> None:
         default=None,
         help="cut each recording into scenes of this length along x (long simulated roads)",
     )
+    p.add_argument(
+        "--mirror",
+        action="store_true",
+        help="add a left-right mirrored copy of every training track's windows to train",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=run_samples)
 
@@ -129,6 +134,7 @@ def run_samples(args: argparse.Namespace) -> int:
                 stride=args.stride,
                 drop_frames=args.drop_frames,
                 progress=bar.update,
+                mirror=args.mirror,
             )
     except ValueError as exc:
         raise CliError(one_line(exc)) from exc
@@ -152,5 +158,7 @@ def run_samples(args: argparse.Namespace) -> int:
     shutil.rmtree(args.out, ignore_errors=True)
     partial.rename(args.out)
     counts = ", ".join(f"{k} {v}" for k, v in manifest["counts"].items())
+    if args.mirror:
+        counts += f"; {manifest['mirror']['train_samples']} of train mirrored"
     print(f"wrote {sum(manifest['counts'].values())} samples to {args.out} ({counts})")
     return 0

@@ -5,18 +5,19 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
+from citf_core.data.mirror import is_mirrored, mirror_table, mirrored_name, original_name
 from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.maker import SampleSet, make_samples
 from citf_core.sampling.missing import drop_and_refill
-from citf_core.sampling.recording import grid_recording_of_table
+from citf_core.sampling.recording import GridRecording, grid_recording_of_table
 from citf_core.sampling.shards import SPLITS, ShardWriter, keep_fraction, sample_arrays, split_of
 
 if TYPE_CHECKING:
@@ -55,6 +56,8 @@ class SplitRule:
                 raise ValueError(f"--group-regex is not a regular expression: {exc}") from None
 
     def group(self, recording: str) -> str:
+        """The group key of a recording; a mirrored copy is in its original's group."""
+        recording = original_name(recording)
         if self.group_regex is None:
             return recording
         match = re.search(self.group_regex, recording)
@@ -65,7 +68,11 @@ class SplitRule:
         return match.group(1) if match.groups() else match.group(0)
 
     def split(self, recording: str, vehicle_id: int) -> str:
-        """The split of one track: explicit groups first, else a hash of group or track."""
+        """The split of one track: explicit groups first, else a hash of group or track.
+
+        A mirrored copy's track has the split of the original track.
+        """
+        recording = original_name(recording)
         group = self.group(recording)
         if group in self.test_groups:
             return "test"
@@ -101,9 +108,12 @@ class _Counts:
         default_factory=lambda: {s: [0, 0, 0] for s in SPLITS}
     )
     recordings: list[str] = field(default_factory=list)
+    mirrored_recordings: list[str] = field(default_factory=list)
+    mirrored_samples: int = 0
 
-    def add(self, split: str, lat: np.ndarray, lon: np.ndarray) -> None:
+    def add(self, split: str, lat: np.ndarray, lon: np.ndarray, mirrored: bool) -> None:
         self.samples[split] += int(lat.size)
+        self.mirrored_samples += int(lat.size) if mirrored else 0
         for i, n in enumerate(np.bincount(lat, minlength=3)):
             self.lateral[split][i] += int(n)
         for i, n in enumerate(np.bincount(lon, minlength=3)):
@@ -119,22 +129,46 @@ def write_samples(
     stride: int = 5,
     drop_frames: int | None = None,
     progress: Callable[[int], object] | None = None,
+    mirror: bool = False,
 ) -> dict[str, Any]:
-    """Write shards under ``out_dir/<split>/`` and ``out_dir/manifest.json``; return it."""
+    """Write shards under ``out_dir/<split>/`` and ``out_dir/manifest.json``; return it.
+
+    mirror: also sample a mirrored copy (:func:`citf_core.data.mirror.mirror_table`) of
+    every recording, with only its training tracks as targets, into the training split.
+    """
     writers = {s: ShardWriter(out_dir, s) for s in SPLITS}
     counts = _Counts()
     for name, df in recordings:
         counts.recordings.append(name)
-        rec = grid_recording_of_table(name, df, sampler.dt_s)
-        for samples in make_samples(rec, sampler, features, stride=stride):
-            _route(samples, rule, writers, counts, drop_frames, sampler.dt_s)
+        recs = [grid_recording_of_table(name, df, sampler.dt_s)]
+        if mirror and (mirrored := _mirrored_training_copy(name, df, sampler.dt_s, rule)):
+            counts.mirrored_recordings.append(mirrored.name)
+            recs.append(mirrored)
+        for rec in recs:
+            for samples in make_samples(rec, sampler, features, stride=stride):
+                _route(samples, rule, writers, counts, drop_frames, sampler.dt_s)
         if progress is not None:
             progress(1)
     for w in writers.values():
         w.flush()
-    manifest = _manifest(sampler, features, rule, stride, drop_frames, counts)
+    manifest = _manifest(sampler, features, rule, stride, drop_frames, counts, mirror)
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
+
+
+def _mirrored_training_copy(
+    name: str, df: pd.DataFrame, dt_s: float, rule: SplitRule
+) -> GridRecording | None:
+    """The mirrored recording on the grid, targets limited to the tracks split to train
+    (None when there are none), so no mirrored window can reach val or test."""
+    ids = np.unique(df["vehicle_id"].to_numpy(np.int64))
+    train = np.array([v for v in ids if rule.split(name, int(v)) == "train"], dtype=np.int64)
+    if not train.size:
+        return None
+    rec = grid_recording_of_table(mirrored_name(name), mirror_table(df), dt_s)
+    if rec.target_ids is not None:  # a car-following pair: its follower only
+        train = np.intersect1d(train, rec.target_ids)
+    return replace(rec, target_ids=train)
 
 
 def _route(
@@ -151,9 +185,12 @@ def _route(
         )
     arrays = sample_arrays(samples)
     splits = np.array([rule.split(samples.recording, int(v)) for v in samples.vehicle_id])
-    if rule.fraction < 1:
+    mirrored = is_mirrored(samples.recording)
+    if mirrored:  # the targets are training tracks already; this keeps it so
+        splits[splits != "train"] = ""
+    if rule.fraction < 1:  # a mirrored window is kept where its original is
         keys = [
-            f"{samples.recording}/{v}/{t:.3f}"
+            f"{original_name(samples.recording)}/{v}/{t:.3f}"
             for v, t in zip(samples.vehicle_id, samples.t_s, strict=True)
         ]
         dropped = np.array([not keep_fraction(k, rule.fraction) for k in keys])
@@ -162,7 +199,7 @@ def _route(
         sel = splits == split
         if sel.any():
             writers[split].add({k: v[sel] for k, v in arrays.items()})
-            counts.add(split, samples.lateral[sel], samples.longitudinal[sel])
+            counts.add(split, samples.lateral[sel], samples.longitudinal[sel], mirrored)
 
 
 def _manifest(
@@ -172,6 +209,7 @@ def _manifest(
     stride: int,
     drop_frames: int | None,
     counts: _Counts,
+    mirror: bool,
 ) -> dict[str, Any]:
     return {
         "samples_schema_version": SAMPLES_SCHEMA_VERSION,
@@ -183,6 +221,12 @@ def _manifest(
         "split": rule.__dict__
         | {"val_groups": list(rule.val_groups), "test_groups": list(rule.test_groups)},
         "recordings": counts.recordings,
+        # the mirrored copies' windows are counted in "train" too
+        "mirror": {
+            "enabled": mirror,
+            "recordings": counts.mirrored_recordings,
+            "train_samples": counts.mirrored_samples,
+        },
         "counts": counts.samples,
         "lateral": {
             s: dict(zip(LATERAL_MANEUVERS, c, strict=True)) for s, c in counts.lateral.items()
