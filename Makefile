@@ -144,3 +144,13 @@ results: setup
 	done
 	$(BIN)/citf evaluate --model $(RUNS)/citf-25pct/best.pt $(TEST_DATA) --json $(RUNS)/eval/citf-25pct.json
 	$(BIN)/citf report --spec docs/results.spec.json
+
+# Simulated training traffic: 4 h of highway and 2 h of urban arterial in 15-minute
+# chunks over varied road shapes, demands and driver mixes (citf_core/data/sumo/batch.py),
+# two chunks at a time (niced); rerunning skips finished chunks. docs/data.md gives the
+# measured wall time and how the data compare with US-101 and Lankershim.
+SIM_DATA := $(DATA)/sim
+.PHONY: sim-data
+sim-data: setup
+	$(BIN)/citf data sumo-set --out $(SIM_DATA) --highway-hours 4 --urban-hours 2 \
+		--chunk-minutes 15 --seed 0 --jobs 2

@@ -13,7 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from citf_cli.data_balance import add_val_groups
+from citf_cli.data_compare import add_compare
 from citf_cli.data_samples import add_samples
+from citf_cli.data_sumo import add_sumo, add_sumo_set
 from citf_cli.errors import CliError, one_line
 
 FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
@@ -84,45 +86,6 @@ def _run_convert(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_sumo(sub: Any) -> None:
-    p = sub.add_parser("sumo", help="simulate highway traffic with SUMO into the table")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--minutes", type=float, required=True, help="simulated minutes")
-    p.add_argument("--seed", type=int, required=True, help="seed of demand and SUMO")
-    p.add_argument("--flow", type=float, default=4800.0, help="main-road demand, veh/h")
-    p.add_argument("--ramp-flow", type=float, default=900.0, help="on-ramp demand, veh/h")
-    p.add_argument("--noise-m", type=float, default=0.0, help="std of position noise, m")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.set_defaults(handler=_run_sumo)
-
-
-def _run_sumo(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from citf_core.data.stats import table_stats
-    from citf_core.data.sumo.config import SumoScenarioConfig
-    from citf_core.data.sumo.runner import generate_sumo_dataset
-    from citf_core.data.table import read_track_table
-
-    config = _user_errors(
-        lambda: SumoScenarioConfig(
-            minutes=args.minutes, seed=args.seed, flow_veh_per_h=args.flow,
-            ramp_flow_veh_per_h=args.ramp_flow, noise_m=args.noise_m,
-        )
-    )  # fmt: skip
-    bar = tqdm(desc="rows written", unit="rows", file=sys.stderr, disable=args.no_progress)
-    try:
-        result = generate_sumo_dataset(config, args.out, progress=bar.update)
-    except RuntimeError as exc:
-        raise CliError(str(exc)) from exc
-    finally:
-        bar.close()
-    print(f"wrote {result.table_path} and {result.config_path}")
-    for line in table_stats(read_track_table(result.table_path)).lines():
-        print(f"  {line}")
-    return 0
-
-
 def _check_table_path(path: Path) -> None:
     if path.suffix.lower() not in TABLE_SUFFIXES:
         raise CliError(f"--out must end in .parquet or .csv, got {path.name!r}")
@@ -161,7 +124,9 @@ def _write_atomically(out: Path, write: Callable[[Any], None], source: Path) -> 
 
 SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     _add_convert,
-    _add_sumo,
+    add_sumo,
+    add_sumo_set,
+    add_compare,
     add_samples,
     add_val_groups,
 )

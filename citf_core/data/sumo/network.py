@@ -1,103 +1,108 @@
-"""The highway of the SUMO scenario, built offline by ``netconvert`` from plain XML.
+"""The highway of a SUMO scenario (``HighwayShape``) as a ``RoadPlan`` for netconvert.
 
-Layout (x in m, traffic to +x; SUMO lane index 0 is the rightmost)::
+Layout (x in m, traffic to +x along y = 0; SUMO lane index 0 is the rightmost): the main
+road is cut at every event into edges ``h0, h1, ...``; an on-ramp ``onJ`` joins as an
+extra right lane that ends after the acceleration lane, an off-ramp ``offJ`` leaves from
+an extra right (deceleration) lane, and a lane drop ends the rightmost lane. The default
+shape is 4 lanes, an on-ramp at 1.5 km and a drop to 3 lanes at 3 km of 4 km, so a demand
+a little above the 3-lane capacity gives free flow upstream and stop-and-go in the queue.
 
-    main_in (4 lanes, 0-1500) --+-- merge_zone (5 lanes, 1500-1800) -- pre_drop (4 lanes,
-    ramp (1 lane, 900-1500) ---/    acceleration lane ends at 1800      1800-3000)
-        -- bottleneck (3 lanes, 3000-4000): the rightmost lane drops at 3000
-
-The on-ramp merge and the lane drop on the right make two bottlenecks, so a demand a
-little above the 3-lane capacity gives free flow upstream and stop-and-go in the queue.
 Lanes are added and dropped on the right so that counting lanes from the left (the
 canonical ``lane_id``) never changes along the road: only real lane changes change it.
+A ramp's lane gets the number of the main-road lane it becomes (or came from), so
+entering or leaving by a ramp is not a lane change.
 """
 
 from __future__ import annotations
 
-import subprocess
-from pathlib import Path
+from citf_core.data.sumo.plan import LANE_WIDTH_M, Edge, RoadPlan, Route
+from citf_core.data.sumo.shapes import HighwayShape
 
-from citf_core.data.sumo.binaries import sumo_binary, sumo_env
-
-SPEED_LIMIT_MPS = 33.33  # 120 km/h
-RAMP_SPEED_MPS = 22.22
-NODES = (("start", 0, 0), ("ramp_start", 900, -60), ("merge", 1500, 0),
-         ("acc_end", 1800, 0), ("drop", 3000, 0), ("end", 4000, 0))  # fmt: skip
-EDGES = (("main_in", "start", "merge", 4, SPEED_LIMIT_MPS),
-         ("ramp", "ramp_start", "merge", 1, RAMP_SPEED_MPS),
-         ("merge_zone", "merge", "acc_end", 5, SPEED_LIMIT_MPS),
-         ("pre_drop", "acc_end", "drop", 4, SPEED_LIMIT_MPS),
-         ("bottleneck", "drop", "end", 3, SPEED_LIMIT_MPS))  # fmt: skip
-# (from edge, to edge, [(from lane, to lane)]); a lane without a connection ends there.
-CONNECTIONS = (("ramp", "merge_zone", [(0, 0)]),
-               ("main_in", "merge_zone", [(i, i + 1) for i in range(4)]),
-               ("merge_zone", "pre_drop", [(i + 1, i) for i in range(4)]),
-               ("pre_drop", "bottleneck", [(i + 1, i) for i in range(3)]))  # fmt: skip
-# Lanes spread to the right of an edge's line, so the ramp's line must end where the
-# merge zone's rightmost lane starts (4 lanes x 3.2 m to the right of the main line), and
-# approach almost parallel; otherwise the junction bends ramp vehicles sideways by ~14 m.
-LANE_WIDTH_M = 3.2
-RAMP_SHAPE = "900,-60 1300,-16 1500,-12.8"
-MAIN_ROUTE = ("main_in", "merge_zone", "pre_drop", "bottleneck")
-RAMP_ROUTE = ("ramp", "merge_zone", "pre_drop", "bottleneck")
+RAMP_LENGTH_M = 600.0  # along x; the ramp bends in over its last 200 m
+RAMP_OFFSET_M = 47.2  # lateral distance of the ramp's far end from the main road's edge
 
 
-def lane_ids() -> dict[str, int]:
-    """Canonical lane (1 = leftmost) of every lane of the network, by SUMO lane id.
+def breakpoints_m(shape: HighwayShape) -> list[float]:
+    """Sorted x (m) where the main road's lane count can change, ends included."""
+    points = {0.0, shape.length_m, *shape.lane_drops_m}
+    for x in shape.on_ramps_m:
+        points |= {x, x + shape.acceleration_lane_m}
+    for x in shape.off_ramps_m:
+        points |= {x - shape.deceleration_lane_m, x}
+    return sorted(points)
 
-    The ramp's one lane continues as the rightmost lane (5) of the merge zone and gets
-    that number, so entering from the ramp is not a lane change.
-    """
-    lanes = {f"{e}_{i}": n - i for e, _, _, n, _ in EDGES for i in range(n)}
-    lanes["ramp_0"] = lanes["merge_zone_0"]
+
+def section_lanes(shape: HighwayShape, start_m: float) -> int:
+    """Main-road lanes of the section that starts at ``start_m``."""
+    lanes = shape.lanes - sum(x <= start_m for x in shape.lane_drops_m)
+    lanes += sum(x <= start_m < x + shape.acceleration_lane_m for x in shape.on_ramps_m)
+    lanes += sum(x - shape.deceleration_lane_m <= start_m < x for x in shape.off_ramps_m)
     return lanes
 
 
-def write_plain_xml(out_dir: Path) -> tuple[Path, Path, Path]:
-    """Write the nodes, edges and connections files; returns their paths."""
-    nodes = out_dir / "highway.nod.xml"
-    edges = out_dir / "highway.edg.xml"
-    cons = out_dir / "highway.con.xml"
-    nodes.write_text(
-        "<nodes>\n"
-        + "".join(f'  <node id="{n}" x="{x}" y="{y}"/>\n' for n, x, y in NODES)
-        + "</nodes>\n"
-    )
-    edges.write_text(
-        "<edges>\n"
-        + "".join(
-            f'  <edge id="{e}" from="{a}" to="{b}" numLanes="{n}" speed="{v}" '
-            f'width="{LANE_WIDTH_M}"{_shape(e)}/>\n'
-            for e, a, b, n, v in EDGES
+def highway_plan(shape: HighwayShape) -> RoadPlan:
+    """Nodes, edges, connections, canonical lanes and weighted routes of the highway."""
+    points = breakpoints_m(shape)
+    plan = RoadPlan("highway")
+    plan.nodes = [(f"n{k}", x, 0.0, "priority") for k, x in enumerate(points)]
+    lanes = [section_lanes(shape, a) for a in points[:-1]]
+    plan.edges = [
+        Edge(f"h{k}", f"n{k}", f"n{k + 1}", n, shape.speed_limit_mps) for k, n in enumerate(lanes)
+    ]
+    for k in range(len(lanes) - 1):  # lane c from the left continues as lane c
+        plan.connections += [
+            (f"h{k}", f"h{k + 1}", lanes[k] - c, lanes[k + 1] - c)
+            for c in range(1, min(lanes[k], lanes[k + 1]) + 1)
+        ]
+    plan.lane_ids = {f"h{k}_{i}": n - i for k, n in enumerate(lanes) for i in range(n)}
+    _add_ramps(shape, plan, points, lanes)
+    plan.routes = _routes(shape, points, lanes)
+    plan.entries = {"h0": "main"} | {f"on{j}": "ramp" for j in range(len(shape.on_ramps_m))}
+    return plan
+
+
+def _add_ramps(shape: HighwayShape, plan: RoadPlan, points: list[float], lanes: list[int]) -> None:
+    # A ramp's line must meet the main road where its extra right lane starts (lanes
+    # spread to the right of an edge's line) and approach almost parallel; otherwise the
+    # junction bends ramp vehicles sideways.
+    assert plan.lane_ids is not None
+    for j, x in enumerate(shape.on_ramps_m):
+        k = points.index(x)  # the merge section h{k} has the ramp's lane as its lane 0
+        y = -lanes[k - 1] * LANE_WIDTH_M
+        x0 = x - RAMP_LENGTH_M
+        plan.nodes.append((f"on{j}_start", x0, y - RAMP_OFFSET_M, "priority"))
+        ramp_shape = f"{x0:g},{y - RAMP_OFFSET_M:g} {x - 200:g},{y - LANE_WIDTH_M:g} {x:g},{y:g}"
+        plan.edges.append(
+            Edge(f"on{j}", f"on{j}_start", f"n{k}", 1, shape.ramp_speed_mps, ramp_shape)
         )
-        + "</edges>\n"
-    )
-    cons.write_text(
-        "<connections>\n"
-        + "".join(
-            f'  <connection from="{a}" to="{b}" fromLane="{i}" toLane="{j}"/>\n'
-            for a, b, pairs in CONNECTIONS
-            for i, j in pairs
+        plan.connections.append((f"on{j}", f"h{k}", 0, 0))
+        plan.lane_ids[f"on{j}_0"] = lanes[k]
+    for j, x in enumerate(shape.off_ramps_m):
+        k = points.index(x)  # the deceleration section h{k-1} ends at the diverge node n{k}
+        y = -lanes[k] * LANE_WIDTH_M
+        x1 = x + RAMP_LENGTH_M
+        plan.nodes.append((f"off{j}_end", x1, y - RAMP_OFFSET_M, "priority"))
+        ramp_shape = f"{x:g},{y:g} {x + 200:g},{y - LANE_WIDTH_M:g} {x1:g},{y - RAMP_OFFSET_M:g}"
+        plan.edges.append(
+            Edge(f"off{j}", f"n{k}", f"off{j}_end", 1, shape.ramp_speed_mps, ramp_shape)
         )
-        + "</connections>\n"
-    )
-    return nodes, edges, cons
+        plan.connections.append((f"h{k - 1}", f"off{j}", 0, 0))
+        plan.lane_ids[f"off{j}_0"] = lanes[k - 1]
 
 
-def _shape(edge: str) -> str:
-    return f' shape="{RAMP_SHAPE}"' if edge == "ramp" else ""
-
-
-def build_network(out_dir: Path) -> tuple[Path, list[str]]:
-    """Run netconvert into ``out_dir``; returns the ``.net.xml`` path and the command."""
-    nodes, edges, cons = write_plain_xml(out_dir)
-    net = out_dir / "highway.net.xml"
-    cmd = [
-        sumo_binary("netconvert"), "--node-files", str(nodes), "--edge-files", str(edges),
-        "--connection-files", str(cons), "--output-file", str(net),
-        "--no-turnarounds", "true", "--offset.disable-normalization", "true",
-    ]  # fmt: skip
-    result = subprocess.run(cmd, env=sumo_env(), capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        raise RuntimeError(f"netconvert failed: {result.stderr.strip().splitlines()[-1:]}")
-    return net, cmd
+def _routes(shape: HighwayShape, points: list[float], lanes: list[int]) -> list[Route]:
+    """From each entry, one route per exit; each passed off-ramp takes ``exit_share``."""
+    exits = {points.index(x): j for j, x in enumerate(shape.off_ramps_m)}  # node -> ramp
+    entries = [("h0", 0)] + [(f"on{j}", points.index(x)) for j, x in enumerate(shape.on_ramps_m)]
+    routes = []
+    for origin, first in entries:
+        head = [origin] if origin != "h0" else []
+        stay = 1.0
+        for k in range(first, len(lanes)):
+            if k in exits and k > first:
+                edges = (*head, *(f"h{i}" for i in range(first, k)), f"off{exits[k]}")
+                routes.append(Route(origin, edges, stay * shape.exit_share))
+                stay *= 1 - shape.exit_share
+        through = (*head, *(f"h{i}" for i in range(first, len(lanes))))
+        routes.append(Route(origin, through, stay))
+    return [r for r in routes if r.weight > 0]

@@ -20,14 +20,14 @@ import numpy as np
 import pandas as pd
 
 from citf_core.data.kinematics import fill_derived_kinematics
-from citf_core.data.sources.sumo_fcd import SumoFcdSource
+from citf_core.data.sources.sumo_fcd import SumoFcdSource, lane_ids_from_net
 from citf_core.data.sumo.binaries import sumo_binary, sumo_env, sumo_version
 from citf_core.data.sumo.config import SumoScenarioConfig
-from citf_core.data.sumo.demand import write_routes
-from citf_core.data.sumo.network import build_network, lane_ids
+from citf_core.data.sumo.demand import Departure, write_routes
+from citf_core.data.sumo.network import highway_plan
+from citf_core.data.sumo.plan import RoadPlan, build_plan
+from citf_core.data.sumo.urban import urban_plan
 from citf_core.data.writer import TrackTableWriter
-
-RECORDING = "sumo_highway"
 
 
 @dataclass(frozen=True)
@@ -56,24 +56,47 @@ def sumo_command(config: SumoScenarioConfig, net: Path, routes: Path, fcd: Path)
     ]  # fmt: skip
 
 
+def road_plan(config: SumoScenarioConfig) -> RoadPlan:
+    """The network, lanes and routes of the configured scenario."""
+    return (
+        highway_plan(config.highway) if config.scenario == "highway" else urban_plan(config.urban)
+    )
+
+
 def generate_sumo_dataset(
     config: SumoScenarioConfig, out_dir: Path, progress: Callable[[int], object] | None = None
 ) -> SumoRunResult:
     """Build the network, draw the demand, run SUMO and write ``out_dir/tracks.parquet``.
 
-    ``progress`` is called with the number of rows written after each chunk.
+    ``progress`` is called with the number of rows written after each chunk. Raises
+    ``RuntimeError`` with the tool's error line when netconvert or SUMO refuse the
+    scenario; ``out_dir`` is then as before (removed if this call created it).
     """
     out_dir = Path(out_dir)
+    created = not out_dir.exists()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        return _generate(config, out_dir, progress)
+    except BaseException:
+        if created:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+
+
+def _generate(
+    config: SumoScenarioConfig, out_dir: Path, progress: Callable[[int], object] | None
+) -> SumoRunResult:
     work = out_dir / "sumo"
     # SUMO's files go to a staging folder that replaces out_dir/sumo only once the run has
     # succeeded: a failed run leaves an earlier dataset's files and config as they were
-    out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".sumo-", dir=out_dir) as tmp:
         staged = Path(tmp) / "sumo"
         staged.mkdir()
-        net, netconvert_cmd = build_network(staged)
-        routes = staged / "highway.rou.xml"
-        n_departures = write_routes(config, routes)
+        plan = road_plan(config)
+        net, netconvert_cmd = build_plan(plan, staged)
+        lanes = plan.lane_ids if plan.lane_ids is not None else lane_ids_from_net(net)
+        routes = staged / f"{plan.name}.rou.xml"
+        departures = write_routes(config, plan, routes)
         fcd = Path(tmp) / "fcd.parquet"
         cmd = sumo_command(config, net, routes, fcd)
         start = time.perf_counter()
@@ -81,33 +104,42 @@ def generate_sumo_dataset(
             done = subprocess.run(cmd, env=sumo_env(), stdout=log, stderr=subprocess.STDOUT)
         sumo_wall_s = time.perf_counter() - start
         if done.returncode != 0:
-            log_text = (staged / "sumo.log").read_text(errors="replace").strip().splitlines()
-            last = log_text[-1] if log_text else "no output"
-            raise RuntimeError(f"sumo exited with {done.returncode}: {last}")
+            raise RuntimeError(f"sumo exited with {done.returncode}: {_error_line(staged)}")
         table = out_dir / "tracks.parquet"
-        source, rows = _convert(config, fcd, table, progress)
+        source, rows = _convert(config, departures, lanes, fcd, table, progress)
         shutil.rmtree(work, ignore_errors=True)
         staged.replace(work)
     commands = [[arg.replace(str(staged), str(work)) for arg in c] for c in (netconvert_cmd, cmd)]
     result = SumoRunResult(
         table, out_dir / "config.json", rows, source.report.tracks, round(sumo_wall_s, 2)
     )
-    _write_config(config, result, commands, n_departures, source)
+    _write_config(config, result, commands, len(departures), source, lanes)
     return result
+
+
+def _error_line(staged: Path) -> str:
+    """SUMO's last ``Error:`` line (its very last line is a generic "Quitting")."""
+    lines = (staged / "sumo.log").read_text(errors="replace").strip().splitlines()
+    errors = [ln for ln in lines if ln.startswith("Error")]
+    return (errors or lines or ["no output"])[-1]
 
 
 def _convert(
     config: SumoScenarioConfig,
+    departures: list[Departure],
+    lanes: dict[str, int],
     fcd: Path,
     table: Path,
     progress: Callable[[int], object] | None,
 ) -> tuple[SumoFcdSource, int]:
-    sizes = {d.name: (d.length_m, d.width_m) for d in config.driver_types}
-    source = SumoFcdSource(sizes, lane_ids(), recording=RECORDING)
+    sizes = {v.driver.name: (v.driver.length_m, v.driver.width_m) for v in departures}
+    source = SumoFcdSource(sizes, lanes, recording=config.recording_name)
     rng = np.random.default_rng([config.seed, 1])  # a stream apart from the demand's
     partial = table.with_name(f"{table.stem}.partial{table.suffix}")
     with TrackTableWriter(partial) as writer:
         for chunk in source.iter_tables(fcd):
+            # every vehicle has its own vType name@number; the class is the driver type
+            chunk["vehicle_class"] = chunk["vehicle_class"].str.split("@").str[0]
             writer.write(add_position_noise(chunk, config.noise_m, config.step_s, rng))
             if progress is not None:
                 progress(len(chunk))
@@ -137,17 +169,18 @@ def _write_config(
     commands: list[list[str]],
     n_departures: int,
     source: SumoFcdSource,
+    lanes: dict[str, int],
 ) -> None:
     payload = {
         "config": asdict(config),
         "sumo_version": sumo_version(),
         "commands": commands,
-        "recording": RECORDING,
+        "recording": config.recording_name,
         "departures": n_departures,
         "rows": result.rows,
         "vehicles": result.vehicles,
         "conversion": asdict(source.report),
         "sumo_wall_s": result.sumo_wall_s,
-        "lane_ids": lane_ids(),
+        "lane_ids": lanes,
     }
     result.config_path.write_text(json.dumps(payload, indent=2, sort_keys=True) + "\n")

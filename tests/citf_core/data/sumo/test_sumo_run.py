@@ -14,7 +14,7 @@ pytest.importorskip("sumo", reason="eclipse-sumo (extra 'sim') is not installed"
 from citf_core.data.stats import table_stats
 from citf_core.data.sumo.config import SumoScenarioConfig
 from citf_core.data.sumo.demand import draw_departures
-from citf_core.data.sumo.runner import generate_sumo_dataset
+from citf_core.data.sumo.runner import generate_sumo_dataset, road_plan
 from citf_core.data.table import read_track_table
 
 MINUTES = 1.5
@@ -42,9 +42,10 @@ def test_table_schema_and_contents(two_runs: tuple[Path, Path]) -> None:
     assert set(df["vehicle_class"]) <= {"car_aggressive", "car_normal", "car_cautious", "truck"}
     assert len(set(df["vehicle_class"])) >= 3
     assert set(df["lane_id"].dropna().unique()) <= {1, 2, 3, 4, 5}
-    # lane changes move sideways at most maxSpeedLat (1 m/s): ~0.1 m per 0.1 s step
+    # lane changes move sideways at most maxSpeedLat per second, not in one jump
+    config = SumoScenarioConfig(minutes=MINUTES, seed=3)
     assert stats.lane_changes > 0
-    assert stats.p999_lateral_step_m < 0.12
+    assert stats.p999_lateral_step_m < 1.15 * config.max_lateral_speed_mps * config.step_s
     np.testing.assert_allclose(df.loc[df.vehicle_class == "truck", "length"], 12.0)
 
 
@@ -58,9 +59,10 @@ def test_config_json_records_the_run(two_runs: tuple[Path, Path]) -> None:
 
 
 def test_demand_depends_on_the_seed() -> None:
-    a = draw_departures(SumoScenarioConfig(minutes=5, seed=1))
-    b = draw_departures(SumoScenarioConfig(minutes=5, seed=2))
-    assert a == draw_departures(SumoScenarioConfig(minutes=5, seed=1))
+    plan = road_plan(SumoScenarioConfig(minutes=5, seed=1))
+    a = draw_departures(SumoScenarioConfig(minutes=5, seed=1), plan)
+    b = draw_departures(SumoScenarioConfig(minutes=5, seed=2), plan)
+    assert a == draw_departures(SumoScenarioConfig(minutes=5, seed=1), plan)
     assert a != b
     # Poisson arrivals at 4800 + 900 veh/h over 5 minutes: 475 expected
     assert 400 < len(a) < 550
