@@ -24,8 +24,8 @@ LANE_M = 3.5
 VEHICLES = [
     (0.0, 2, 14.0, 10.0, 1, 0.0),  # left
     (25.0, 2, 13.0, 14.0, 3, 0.0),  # right
-    (10.0, 1, 15.0, None, 1, -0.6),  # brakes
-    (40.0, 3, 12.0, None, 3, 0.5),  # accelerates
+    (10.0, 1, 15.0, None, 1, -0.5),  # brakes to a stop at 30 s (never reverses)
+    (120.0, 3, 4.0, None, 3, 1.0),  # accelerates
     (-20.0, 3, 14.0, 18.0, 2, 0.0),  # left
     (60.0, 1, 16.0, None, 1, 0.0),
 ]
