@@ -169,3 +169,21 @@ def test_a_bad_config_file_is_one_line_exit_2(tmp_path: Path) -> None:
     done = run_cli("sumo", "--config", str(config), "--out", str(tmp_path / "o"))
     assert done.returncode == 2 and "scenario must be one of" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+def test_batch_skips_finished_chunks_and_reruns_changed_ones(tmp_path: Path) -> None:
+    from dataclasses import asdict, replace
+
+    from citf_core.data.sumo.batch import is_done, run_batch
+
+    chunk = plan_batch(0.25, 0.0, 15.0, seed=1)[0]
+    folder = tmp_path / chunk.name
+    folder.mkdir()
+    (folder / "tracks.parquet").write_bytes(b"")
+    (folder / "config.json").write_text(json.dumps({"config": asdict(chunk.config)}))
+    assert is_done(chunk, tmp_path)
+    assert run_batch([chunk], tmp_path, jobs=1, report=lambda _: None) == {}  # nothing to run
+    changed = replace(chunk, config=replace(chunk.config, flow_veh_per_h=1000.0))
+    assert not is_done(changed, tmp_path)
+    (folder / "tracks.parquet").unlink()
+    assert not is_done(chunk, tmp_path)  # a run that stopped before its table
