@@ -153,7 +153,7 @@ def _labels(
     for i, v in enumerate(vehicles):
         start, stop = _run(block.present[v, lo:hi], n)
         lanes = block.lane[v, lo:hi][start:stop]
-        lat[i] = lateral_label(local[i, start:stop, 1], lanes, n - start, cfg)
+        lat[i] = lateral_label(local[i, start:stop], lanes, n - start, cfg)
         lon[i] = longitudinal_label(xy[i, start:stop], n - start, cfg)
     return lat, lon
 

@@ -1,10 +1,13 @@
 """Maneuver labels (3 lateral x 3 longitudinal) of a target at its current step.
 
-Lateral: a lane change within +-maneuver_window_s where lane ids are known (as in the
-NGSIM preprocessing of CS-LSTM), otherwise a lateral displacement of at least
-lateral_threshold_m in the target frame within that window. The direction (left = +y of
-the target frame) always comes from the displacement, so no source's lane numbering
-convention matters. Longitudinal: v_future / v_history, the mean speeds over the future
+Lateral: the direction the path takes. A turn (the path's heading turns by at least
+turn_threshold_deg within +-maneuver_window_s: at intersections) is left or right by the
+sign of that turn, whatever the lane ids say, since lanes of two roads cannot be compared;
+otherwise a lane change within that window where lane ids are known (as in the NGSIM
+preprocessing of CS-LSTM), else a lateral displacement of at least lateral_threshold_m in
+the target frame. The direction (left = +y of the target frame, counter-clockwise) always
+comes from the motion, so no source's lane numbering convention matters.
+Longitudinal: v_future / v_history, the mean speeds over the future
 (up to 5 s) and the history (3 s): below brake_ratio brake, above accelerate_ratio
 accelerate, else constant; a vehicle slow in both windows keeps constant speed.
 """
@@ -21,14 +24,39 @@ CONSTANT, BRAKE, ACCELERATE = (
     LONGITUDINAL_MANEUVERS.index(n) for n in ("constant", "brake", "accelerate")
 )
 SLOW_MPS = 0.5  # below this in both windows a vehicle is standing, not braking
+MIN_PATH_STEP_M = 0.5  # over two grid steps (0.4 s); below it a heading is noise
 
 
-def lateral_label(lateral_m: np.ndarray, lane: np.ndarray, now: int, config: SamplerConfig) -> int:
+def _path_heading_rad(xy_m: np.ndarray, step: int) -> float:
+    """Heading of the path at ``step`` in the target frame (0 = the current heading), from
+    the neighbouring points; 0 where the vehicle stands (less than MIN_PATH_STEP_M moved)."""
+    d = xy_m[min(step + 1, len(xy_m) - 1)] - xy_m[max(step - 1, 0)]
+    if np.hypot(d[0], d[1]) < MIN_PATH_STEP_M:
+        return 0.0
+    return float(np.arctan2(d[1], d[0]))
+
+
+def turn_rad(xy_m: np.ndarray, now: int, config: SamplerConfig) -> float:
+    """The larger (by magnitude) of the heading changes from -maneuver_window_s to now and
+    from now to +maneuver_window_s; positive is a left turn. xy_m: (T, 2) target frame."""
+    m = config.maneuver_steps
+    lb, ub = max(now - m, 0), min(now + m, xy_m.shape[0] - 1)
+    here = _path_heading_rad(xy_m, now)
+    future = np.angle(np.exp(1j * (_path_heading_rad(xy_m, ub) - here)))
+    past = np.angle(np.exp(1j * (here - _path_heading_rad(xy_m, lb))))
+    return float(future if abs(future) >= abs(past) else past)
+
+
+def lateral_label(xy_m: np.ndarray, lane: np.ndarray, now: int, config: SamplerConfig) -> int:
     """Index into LATERAL_MANEUVERS for one track.
 
-    lateral_m: (T,) the track's lateral offset in the target frame at each step (0 now).
+    xy_m: (T, 2) the track's positions in the target frame (the origin now).
     lane: (T,) lane ids as float, NaN where unknown. now: the current step index.
     """
+    turn = turn_rad(xy_m, now, config)
+    if abs(turn) >= np.radians(config.turn_threshold_deg):
+        return LEFT if turn > 0 else RIGHT
+    lateral_m = xy_m[:, 1]
     m = config.maneuver_steps
     lb, ub = max(now - m, 0), min(now + m, lateral_m.size - 1)
     future, past = lateral_m[ub] - lateral_m[now], lateral_m[now] - lateral_m[lb]

@@ -22,9 +22,27 @@ NAN_LANES = np.full(61, np.nan)
 
 
 def _lateral(shift_m: float, at: int) -> np.ndarray:
-    y = np.zeros(61)
-    y[at:] = shift_m
-    return y - y[30]
+    """(61, 2) a track at 20 m/s along x that moves sideways by shift_m over 1 s from
+    step ``at`` (a lane change: the heading turns by about 10 degrees at most)."""
+    t = np.arange(61) * CFG.dt_s
+    y = shift_m * np.clip((t - at * CFG.dt_s) / 1.0, 0.0, 1.0)
+    xy = np.stack([20.0 * t, y], axis=1)
+    return xy - xy[30]
+
+
+def _turn(deg: float, at: int) -> np.ndarray:
+    """(61, 2) a track at 10 m/s whose heading turns by ``deg`` on a 15 m radius from step
+    ``at`` on (an intersection turn), in the frame of step 30."""
+    step = 10.0 * CFG.dt_s
+    heading = np.zeros(61)
+    turning = np.arange(61) >= at
+    rate = step / 15.0 * np.sign(deg)
+    heading[turning] = np.minimum(np.abs(rate) * np.cumsum(turning)[turning], np.radians(abs(deg)))
+    heading = heading * np.sign(deg)
+    xy = np.cumsum(np.stack([np.cos(heading), np.sin(heading)], 1) * step, axis=0)
+    xy = xy - xy[30]
+    c, s = np.cos(-heading[30]), np.sin(-heading[30])
+    return xy @ np.array([[c, -s], [s, c]]).T
 
 
 @pytest.mark.parametrize(
@@ -42,6 +60,27 @@ def test_lateral_from_lane_ids_uses_displacement_for_direction() -> None:
         lateral_label(_lateral(1.2, 45), lanes, 30, CFG) == LEFT
     )  # below 1.8 m, but a lane change
     assert lateral_label(_lateral(-3.0, 45), np.full(61, 2.0), 30, CFG) == KEEP  # lanes say keep
+
+
+@pytest.mark.parametrize(
+    "deg,at,expected", [(90, 35, LEFT), (-90, 35, RIGHT), (90, 15, LEFT), (20, 35, KEEP)]
+)
+def test_turns_are_labelled_by_their_direction_whatever_the_lanes(
+    deg: float, at: int, expected: int
+) -> None:
+    same_lane = np.full(61, 1.0)  # an intersection lanelet that inherited the approach's lane
+    other_lane = np.where(np.arange(61) > 40, 3.0, 1.0)  # or a cross street's lane 3
+    for lanes in (same_lane, other_lane, NAN_LANES):
+        label = lateral_label(_turn(deg, at), lanes, 30, CFG)
+        if expected == KEEP and lanes is not same_lane:
+            continue  # a slight bend that changes lanes is a lane change
+        assert label == expected
+
+
+def test_mirrored_turn_swaps_left_and_right() -> None:
+    xy = _turn(75, 32)
+    assert lateral_label(xy, NAN_LANES, 30, CFG) == LEFT
+    assert lateral_label(xy * np.array([1.0, -1.0]), NAN_LANES, 30, CFG) == RIGHT
 
 
 @pytest.mark.parametrize("v_future,expected", [(20.0, CONSTANT), (10.0, BRAKE), (30.0, ACCELERATE)])
