@@ -30,7 +30,11 @@ def add_samples(sub: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced)")
     p.add_argument("--stride", type=int, default=5, help="grid steps between windows")
     p.add_argument("--max-neighbors", type=int, default=8, help="K neighbours per target")
-    p.add_argument("--split-by", default="track", help="track (default) or recording")
+    p.add_argument(
+        "--split-by",
+        default="track",
+        help="track (default), recording, or none (all in train: for citf cv's folds)",
+    )
     p.add_argument("--group-regex", default=None, help="recording group = first capture group")
     p.add_argument("--val-groups", default="", help="comma-separated groups for val")
     p.add_argument("--test-groups", default="", help="comma-separated groups for test")

@@ -31,7 +31,8 @@ SEGMENT_MARK = "@"  # recording name of a road segment: "<recording>@<start>m"
 class SplitRule:
     """How samples are assigned to train / val / test.
 
-    by: "track" (a vehicle track of a recording is never in two splits) or "recording".
+    by: "track" (a vehicle track of a recording is never in two splits), "recording", or
+    "none": every window in train, for ``citf cv``, which makes its own folds.
     group_regex: for "recording", the group key is the first capture group of this regex
     on the recording name (e.g. ``US101-(\\d+)_`` keeps scenes of one number together).
     val_groups / test_groups: explicit group keys (else a deterministic hash, 70/10/20).
@@ -45,8 +46,10 @@ class SplitRule:
     fraction: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.by not in ("track", "recording"):
-            raise ValueError(f"split must be 'track' or 'recording', got {self.by!r}")
+        if self.by not in ("track", "recording", "none"):
+            raise ValueError(f"split must be 'track', 'recording' or 'none', got {self.by!r}")
+        if self.by == "none" and (self.val_groups or self.test_groups):
+            raise ValueError("split 'none' puts every window in train: give no val/test groups")
         if not 0 < self.fraction <= 1:
             raise ValueError(f"fraction must be in (0, 1], got {self.fraction}")
         if self.group_regex is not None:
@@ -74,6 +77,8 @@ class SplitRule:
         """
         recording = original_name(recording)
         group = self.group(recording)
+        if self.by == "none":
+            return "train"
         if group in self.test_groups:
             return "test"
         if group in self.val_groups:

@@ -126,3 +126,17 @@ def test_road_segments_keep_a_vehicle_in_one_split(tmp_path: Path) -> None:
         if list((tmp_path / split).glob("*.npz")):
             for v in load_split(tmp_path, split).tensors["vehicle_id"].tolist():
                 assert seen.setdefault(v, split) == split
+
+
+def test_split_none_puts_every_window_and_every_mirror_in_train(tmp_path: Path) -> None:
+    recs = [(f"US101-{n}_1", _table(f"US101-{n}_1", n=3)) for n in (1, 2)]
+    rule = SplitRule(by="none", group_regex=r"US101-(\d+)_")
+    manifest = write_samples(
+        recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, stride=5, mirror=True
+    )
+    assert manifest["counts"]["val"] == manifest["counts"]["test"] == 0
+    train = load_split(tmp_path, "train")
+    names = set(train.recording.tolist())
+    assert names == {"US101-1_1", "US101-2_1", "US101-1_1~mirror", "US101-2_1~mirror"}
+    with pytest.raises(ValueError, match="no val/test groups"):
+        SplitRule(by="none", test_groups=("1",))
