@@ -41,12 +41,16 @@ def training_folds(k: int, fold: int, select: str) -> tuple[list[int], int | Non
 
 
 def _stage_data(
-    stage: Stage, domains: list[DomainData], train_folds: list[int], extra: dict[str, Any]
+    stage: Stage,
+    domains: list[DomainData],
+    train_folds: list[int],
+    extra: dict[str, Any],
+    mirror: bool,
 ) -> SampleTensors:
     parts = []
     for entry in stage.data:
         if entry == REAL:
-            parts += [subset(d.samples, d.windows(train_folds, derived=True)) for d in domains]
+            parts += [subset(d.samples, d.windows(train_folds, derived=mirror)) for d in domains]
         else:
             if entry not in extra:
                 extra[entry] = load_all_splits(Path(entry))
@@ -88,7 +92,7 @@ def train_stages(
         stage_dir = where / f"stage-{i}"
         pick = "last.pt" if shared or recipe.select == "last" else "best.pt"
         if not (stage_dir / DONE_FILE).exists():
-            train = _stage_data(stage, domains, train_folds, extra)
+            train = _stage_data(stage, domains, train_folds, extra, recipe.mirror)
             cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
             val = _validation(domains, None if shared else val_fold, train, cfg.seed)
             described = {

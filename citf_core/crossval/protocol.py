@@ -139,19 +139,24 @@ class Stage:
 class Recipe:
     """What is judged: a physics model, or a trainable one with its stages. ``select``:
     the checkpoint each fold evaluates, the best on an inner validation fold (one of the
-    training folds, held out of training) or the last of training on all training folds."""
+    training folds, held out of training) or the last of training on all training folds.
+    ``mirror``: train on the mirrored copies of the training recordings too (the domains'
+    samples folders must hold them: ``citf data samples --mirror``)."""
 
     name: str
     model: str
     stages: tuple[Stage, ...] = ()
     select: str = "best"
     train_domains: tuple[str, ...] | None = None
+    mirror: bool = False
 
     def __post_init__(self) -> None:
         if self.model not in (*PHYSICS_KINDS, *TRAINABLE_KINDS):
             raise ValueError(
                 f"recipe {self.name}: model must be one of {[*PHYSICS_KINDS, *TRAINABLE_KINDS]}"
             )
+        if not isinstance(self.mirror, bool):
+            raise ValueError(f"recipe {self.name}: mirror must be true or false")
         if self.select not in SELECTIONS:
             raise ValueError(f"recipe {self.name}: select must be one of {SELECTIONS}")
         if self.trained and not self.stages:
@@ -172,7 +177,9 @@ class Recipe:
             return Recipe(spec, spec)
         path = Path(spec)
         data = _read_json(path)
-        _known_keys(data, {"name", "model", "stages", "select", "train_domains"}, str(path))
+        _known_keys(
+            data, {"name", "model", "stages", "select", "train_domains", "mirror"}, str(path)
+        )
         stages = []
         for i, raw in enumerate(data.pop("stages", []) or []):
             if not isinstance(raw, dict):
@@ -200,5 +207,6 @@ class Recipe:
             "model": self.model,
             "select": self.select,
             "train_domains": None if self.train_domains is None else list(self.train_domains),
+            "mirror": self.mirror,
             "stages": [{"data": list(s.data), "train": s.train} for s in self.stages],
         }

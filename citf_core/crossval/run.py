@@ -27,6 +27,12 @@ def _check(protocol: Protocol, recipe: Recipe, folds: list[int]) -> list[DomainD
     unknown = sorted(set(recipe.train_domains or ()) - set(names))
     if unknown:
         raise ValueError(f"recipe {recipe.name}: train_domains {unknown} not in {names}")
+    domains = [load_domain(d, protocol.folds) for d in protocol.domains]
+    if recipe.mirror and not any(d.derived.any() for d in domains):
+        raise ValueError(
+            f"recipe {recipe.name} trains on mirrored copies, but no domain's samples hold any "
+            "(make them with citf data samples --mirror)"
+        )
     if recipe.trained and recipe.select == "best" and protocol.folds < 3:
         raise ValueError("select 'best' holds out an inner fold: it needs at least 3 folds")
     extra = [Path(e) for s in recipe.stages for e in s.data if e != REAL]
@@ -34,7 +40,7 @@ def _check(protocol: Protocol, recipe: Recipe, folds: list[int]) -> list[DomainD
         if not folder.is_dir():
             raise ValueError(f"recipe {recipe.name}: samples folder {folder} does not exist")
     read_manifests([*(f for d in protocol.domains for f in d.samples), *extra])
-    return [load_domain(d, protocol.folds) for d in protocol.domains]
+    return domains
 
 
 def _fold_worker(

@@ -94,3 +94,20 @@ def test_bad_protocols_are_refused_before_anything_is_written(
     with pytest.raises(ValueError, match="folds to run"):
         run_cv(_protocol(domains), Recipe("cv", "cv"), out, folds=[3])
     assert not out.exists()
+
+
+def test_mirrored_copies_are_trained_on_only_when_the_recipe_asks(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    counts = {}
+    for mirror in (False, True):
+        recipe = Recipe("m", "citf", (Stage(("real",), train),), select="last", mirror=mirror)
+        out = tmp_path / str(mirror)
+        report = run_cv(_protocol(domains), recipe, out, folds=[1])
+        summary = json.loads((fold_dir(out, 1) / "stage-0" / "summary.json").read_text())
+        counts[mirror] = summary["train_samples"]
+        assert report["domains"]["highway"]["recordings"] == 2  # hw-3_1, hw-3_2
+    # training folds 0 and 2: hw groups 1, 2, 4 and city 1, 3 = 8 recordings of equal
+    # windows, plus hw-1_1~mirror with the recipe's mirror on
+    assert counts[True] * 8 == counts[False] * 9
