@@ -44,8 +44,8 @@ URBAN_INTERSECTIONS = (2, 4)
 URBAN_SPACING_M = (150.0, 300.0)
 URBAN_LANES = (2, 3)
 URBAN_CYCLE_S = (70, 120)
-URBAN_FLOW = (600.0, 1300.0)  # per arterial direction, veh/h
-URBAN_CROSS_FLOW = (150.0, 450.0)
+URBAN_FLOW = (1200.0, 2000.0)  # per arterial direction, veh/h: queues at most reds
+URBAN_CROSS_FLOW = (200.0, 500.0)
 URBAN_TURN_SHARE = (0.1, 0.3)
 MIX_CONCENTRATION = 20.0  # Dirichlet around the default driver mix
 
