@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from citf_core.reporting.cv_tables import cv_caption, cv_figure, cv_table
 from citf_core.reporting.figures import rmse_figure, scene_figure
 from citf_core.reporting.tables import relative_to, rmse_table
 
@@ -42,13 +43,40 @@ def _link(written: Path, figures: Path, page_dir: Path) -> str:
     return Path(os.path.relpath(figures / written.name, page_dir)).as_posix()
 
 
+def _load_cv(entry: dict[str, Any], base: Path) -> dict[str, Any]:
+    path = base / entry["path"]
+    try:
+        report = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read cv report: {exc}") from exc
+    if not isinstance(report, dict) or "domains" not in report:
+        raise ValueError(f"{path}: not a citf cv report (no 'domains')")
+    return {**report, "label": entry.get("label", report.get("recipe", {}).get("name"))}
+
+
+def _cv_section(
+    section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int, staged: Path
+) -> list[str]:
+    reports = [_load_cv(e, base) for e in section["cv_results"]]
+    lines: list[str] = []
+    for domain in reports[0]["domains"]:
+        lines += [f"### {domain}", "", cv_caption(reports, domain), "", cv_table(reports, domain)]
+        fig = cv_figure(reports, domain, staged / f"cv-{index}-{domain}.png")
+        lines += ["", f"![{domain} RMSE per horizon]({_link(fig, figures, page_dir)})", ""]
+    return lines
+
+
 def _section(
     section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int, staged: Path
 ) -> list[str]:
-    results = [_load(e, base) for e in section["results"]]
     lines = [f"## {section['title']}", ""]
     if section.get("text"):
         lines += [section["text"], ""]
+    if "cv_results" in section:
+        return lines + _cv_section(section, base, figures, page_dir, index, staged)
+    if "results" not in section:  # a section of text only
+        return lines
+    results = [_load(e, base) for e in section["results"]]
     lines += [rmse_table(results, with_paper=section.get("paper_reference", False)), ""]
     ref_label = section.get("relative_to")
     if ref_label:
