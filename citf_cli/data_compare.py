@@ -1,4 +1,5 @@
-"""``citf data compare``: calibration measures of several track tables side by side.
+"""``citf data compare``: calibration measures of several track tables side by side;
+``citf data spacetime``: the speed field of a simulated highway (stop-and-go waves).
 
 ``citf data compare real=data/us101.parquet 'sim=data/sim/highway-*/tracks.parquet'
 --json out.json --plots docs/figures/calibration-highway.png`` reads each named group of
@@ -66,6 +67,75 @@ def add_compare(sub: Any) -> None:
         help="cut tracks into pieces of at most this many s (0: whole tracks)",
     )
     p.set_defaults(handler=_run_compare)
+
+
+def add_spacetime(sub: Any) -> None:
+    """Register ``citf data spacetime``."""
+    p = sub.add_parser("spacetime", help="speed over position and time of a straight road (PNG)")
+    p.add_argument("table", type=Path, help="canonical table of a road along +x (SUMO highway)")
+    p.add_argument("--out", type=Path, required=True, help="output .png")
+    p.add_argument("--lane", type=int, default=None, help="only this lane id (default: all)")
+    p.set_defaults(handler=_run_spacetime)
+
+
+def _run_spacetime(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from citf_core.data.table import read_track_table
+
+    if args.out.suffix.lower() != ".png":
+        raise CliError(f"--out must end in .png, got {args.out.name!r}")
+    try:
+        df = read_track_table(args.table)
+    except READ_ERRORS as exc:
+        raise CliError(f"{args.table}: {one_line(exc)}") from exc
+    keep = np.cos(df["heading"].to_numpy()) > 0.95  # along +x: the main road, not ramps
+    if args.lane is not None:
+        keep &= (df["lane_id"] == args.lane).fillna(False).to_numpy()
+    df = df.loc[keep]
+    if df.empty:
+        raise CliError(f"{args.table}: no rows along +x" + (f" in lane {args.lane}" if
+                       args.lane is not None else ""))  # fmt: skip
+    speed = np.hypot(df["vx"], df["vy"]).to_numpy()
+    x_edges = np.arange(df["x"].min(), df["x"].max() + 20.0, 20.0)
+    t_edges = np.arange(df["t"].min(), df["t"].max() + 5.0, 5.0)
+    total, _, _ = np.histogram2d(df["t"], df["x"], [t_edges, x_edges], weights=speed)
+    count, _, _ = np.histogram2d(df["t"], df["x"], [t_edges, x_edges])
+    mean = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    _plot_spacetime(mean, t_edges, x_edges, args.out, args.table.parent.name)
+    return 0
+
+
+def _plot_spacetime(mean: Any, t_edges: Any, x_edges: Any, path: Path, title: str) -> None:
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 4))
+    image = ax.pcolormesh(t_edges / 60.0, x_edges, mean.T, cmap="RdYlGn", vmin=0, vmax=30)
+    fig.colorbar(image, ax=ax, label="mean speed (m/s), 5 s x 20 m cells")
+    ax.set_xlabel("time (min)")
+    ax.set_ylabel("position along the road (m)")
+    ax.set_title(title)
+    fig.tight_layout()
+    _save(fig, plt, path)
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise CliError("plots need matplotlib (pip install 'citf[dev]')") from exc
+    return plt
+
+
+def _save(fig: Any, plt: Any, path: Path) -> None:
+    try:
+        fig.savefig(path, dpi=80)
+    except OSError as exc:
+        raise CliError(f"{path}: {one_line(exc)}") from exc
+    finally:
+        plt.close(fig)
 
 
 def _groups(specs: list[str]) -> dict[str, list[Path]]:
@@ -139,14 +209,9 @@ def markdown_table(summaries: dict[str, dict[str, Any]]) -> str:
 
 def plot_histograms(samples: dict[str, dict[str, Any]], path: Path) -> None:
     """One panel per distribution, each group's density as a step line."""
-    try:
-        import matplotlib
+    import numpy as np
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import numpy as np
-    except ImportError as exc:
-        raise CliError("--plots needs matplotlib (pip install 'citf[dev]')") from exc
+    plt = _pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
     for ax, (key, label, (lo, hi)) in zip(axes.ravel(), PLOTS, strict=True):
         bins = np.linspace(lo, hi, 41)
@@ -165,9 +230,4 @@ def plot_histograms(samples: dict[str, dict[str, Any]], path: Path) -> None:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     fig.tight_layout()
-    try:
-        fig.savefig(path, dpi=80)
-    except OSError as exc:
-        raise CliError(f"--plots {path}: {one_line(exc)}") from exc
-    finally:
-        plt.close(fig)
+    _save(fig, plt, path)

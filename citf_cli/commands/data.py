@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from citf_cli.data_balance import add_val_groups
-from citf_cli.data_compare import add_compare
+from citf_cli.data_compare import add_compare, add_spacetime
 from citf_cli.data_samples import add_samples
 from citf_cli.data_sumo import add_sumo, add_sumo_set
 from citf_cli.errors import CliError, one_line
@@ -127,6 +127,7 @@ SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     add_sumo,
     add_sumo_set,
     add_compare,
+    add_spacetime,
     add_samples,
     add_val_groups,
 )

@@ -57,3 +57,22 @@ def test_bad_input_is_one_line_exit_2(
     assert main(["data", "compare", *args]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_spacetime_plots_a_road_and_refuses_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import pandas as pd
+
+    table = tmp_path / "road.parquet"
+    write_track_table(pd.concat([straight(0, 20.0, 0.0), straight(1, 10.0, 40.0)]), table)
+    assert main(["data", "spacetime", str(table), "--out", str(tmp_path / "st.png")]) == 0
+    assert (tmp_path / "st.png").stat().st_size > 1000
+    assert main(["data", "spacetime", str(table), "--out", str(tmp_path / "st.jpg")]) == 2
+    assert (
+        main(["data", "spacetime", str(table), "--out", str(tmp_path / "x.png"), "--lane", "9"])
+        == 2
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "must end in .png" in err[0] and "no rows" in err[1]
+    assert not (tmp_path / "x.png").exists()
