@@ -16,9 +16,11 @@ class SamplerConfig:
     max_neighbors: K nearest vehicles within neighbor_radius_m at the current time.
     heading_min_speed_mps: below this the target frame's heading comes from the last
     displacement (or the given heading) instead of the velocity.
-    maneuver_window_s, lateral_threshold_m, turn_threshold_deg: a lateral maneuver is a turn
-    (the path's heading changes by at least turn_threshold_deg), a lane change or a lateral
-    displacement of at least lateral_threshold_m within +-maneuver_window_s.
+    maneuver_window_s, lateral_threshold_m, turn_threshold_deg, lane_change_min_m: a lateral
+    maneuver is a turn (the path's heading changes by at least turn_threshold_deg), a lane
+    change (a lane id change with a sideways move of at least lane_change_min_m) or, where
+    lanes are unknown, a lateral displacement of at least lateral_threshold_m within
+    +-maneuver_window_s.
     brake_ratio, accelerate_ratio: thresholds on v_future / v_history.
     """
 
@@ -31,6 +33,7 @@ class SamplerConfig:
     maneuver_window_s: float = 4.0
     lateral_threshold_m: float = 1.8
     turn_threshold_deg: float = 30.0
+    lane_change_min_m: float = 0.5
     brake_ratio: float = 0.8
     accelerate_ratio: float = 1.25
 

@@ -4,9 +4,10 @@ Lateral: the direction the path takes. A turn (the path's heading turns by at le
 turn_threshold_deg within +-maneuver_window_s: at intersections) is left or right by the
 sign of that turn, whatever the lane ids say, since lanes of two roads cannot be compared;
 otherwise a lane change within that window where lane ids are known (as in the NGSIM
-preprocessing of CS-LSTM), else a lateral displacement of at least lateral_threshold_m in
-the target frame. The direction (left = +y of the target frame, counter-clockwise) always
-comes from the motion, so no source's lane numbering convention matters.
+preprocessing of CS-LSTM) and the vehicle moved sideways by lane_change_min_m, else a
+lateral displacement of at least lateral_threshold_m in the target frame. The direction
+(left = +y of the target frame, counter-clockwise) always comes from the motion, so no
+source's lane numbering convention matters.
 Longitudinal: v_future / v_history, the mean speeds over the future
 (up to 5 s) and the history (3 s): below brake_ratio brake, above accelerate_ratio
 accelerate, else constant; a vehicle slow in both windows keeps constant speed.
@@ -62,9 +63,11 @@ def lateral_label(xy_m: np.ndarray, lane: np.ndarray, now: int, config: SamplerC
     future, past = lateral_m[ub] - lateral_m[now], lateral_m[now] - lateral_m[lb]
     lanes = lane[[lb, now, ub]]
     if np.isfinite(lanes).all():
-        if lanes[2] != lanes[1]:
+        # a lane id that changes while the vehicle hardly moves sideways is the map's
+        # numbering changing (lanes added or dropped at an intersection), not a lane change
+        if lanes[2] != lanes[1] and abs(future) >= config.lane_change_min_m:
             return LEFT if future > 0 else RIGHT
-        if lanes[1] != lanes[0]:
+        if lanes[1] != lanes[0] and abs(past) >= config.lane_change_min_m:
             return LEFT if past > 0 else RIGHT
         return KEEP
     shift = future if abs(future) >= abs(past) else past

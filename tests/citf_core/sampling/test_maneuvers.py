@@ -62,6 +62,12 @@ def test_lateral_from_lane_ids_uses_displacement_for_direction() -> None:
     assert lateral_label(_lateral(-3.0, 45), np.full(61, 2.0), 30, CFG) == KEEP  # lanes say keep
 
 
+def test_a_lane_id_change_without_a_sideways_move_is_keep() -> None:
+    renumbered = np.where(np.arange(61) > 40, 3.0, 2.0)  # a lane added on the left ahead
+    assert lateral_label(_lateral(0.3, 45), renumbered, 30, CFG) == KEEP
+    assert lateral_label(_lateral(-3.4, 45), renumbered, 30, CFG) == RIGHT
+
+
 @pytest.mark.parametrize(
     "deg,at,expected", [(90, 35, LEFT), (-90, 35, RIGHT), (90, 15, LEFT), (20, 35, KEEP)]
 )
