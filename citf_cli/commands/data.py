@@ -14,6 +14,7 @@ from typing import Any
 
 from citf_cli.data_balance import add_val_groups
 from citf_cli.data_compare import add_compare, add_spacetime
+from citf_cli.data_labels import add_plot_labels
 from citf_cli.data_samples import add_samples
 from citf_cli.data_sumo import add_sumo, add_sumo_set
 from citf_cli.errors import CliError, one_line
@@ -130,4 +131,5 @@ SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (
     add_spacetime,
     add_samples,
     add_val_groups,
+    add_plot_labels,
 )
