@@ -32,7 +32,7 @@ class SamplerConfig:
     heading_min_speed_mps: float = 1.0
     maneuver_window_s: float = 4.0
     lateral_threshold_m: float = 1.8
-    turn_threshold_deg: float = 30.0
+    turn_threshold_deg: float = 45.0
     lane_change_min_m: float = 0.5
     brake_ratio: float = 0.8
     accelerate_ratio: float = 1.25

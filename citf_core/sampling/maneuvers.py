@@ -2,12 +2,12 @@
 
 Lateral: the direction the path takes. A turn (the path's heading turns by at least
 turn_threshold_deg within +-maneuver_window_s: at intersections) is left or right by the
-sign of that turn, whatever the lane ids say, since lanes of two roads cannot be compared;
-otherwise a lane change within that window where lane ids are known (as in the NGSIM
-preprocessing of CS-LSTM) and the vehicle moved sideways by lane_change_min_m, else a
-lateral displacement of at least lateral_threshold_m in the target frame. The direction
-(left = +y of the target frame, counter-clockwise) always comes from the motion, so no
-source's lane numbering convention matters.
+sign of that turn, whatever the lane ids say, since lanes of two roads cannot be compared.
+Otherwise, where lane ids are known, a lane change within that window (as in the NGSIM
+preprocessing of CS-LSTM) with a sideways move of at least lane_change_min_m, its direction
+from the ids (the canonical table's 1 = leftmost in the direction of travel); where they
+are not, a lateral displacement of at least lateral_threshold_m in the target frame, its
+direction from the displacement (left = +y of the target frame, counter-clockwise).
 Longitudinal: v_future / v_history, the mean speeds over the future
 (up to 5 s) and the history (3 s): below brake_ratio brake, above accelerate_ratio
 accelerate, else constant; a vehicle slow in both windows keeps constant speed.
@@ -25,13 +25,15 @@ CONSTANT, BRAKE, ACCELERATE = (
     LONGITUDINAL_MANEUVERS.index(n) for n in ("constant", "brake", "accelerate")
 )
 SLOW_MPS = 0.5  # below this in both windows a vehicle is standing, not braking
-MIN_PATH_STEP_M = 0.5  # over two grid steps (0.4 s); below it a heading is noise
+PATH_SPAN_STEPS = 2  # +-0.4 s: position noise of ~0.2 m gives a few degrees over it
+MIN_PATH_STEP_M = 1.0  # over that span; below it a heading is noise
 
 
 def _path_heading_rad(xy_m: np.ndarray, step: int) -> float:
     """Heading of the path at ``step`` in the target frame (0 = the current heading), from
-    the neighbouring points; 0 where the vehicle stands (less than MIN_PATH_STEP_M moved)."""
-    d = xy_m[min(step + 1, len(xy_m) - 1)] - xy_m[max(step - 1, 0)]
+    the points PATH_SPAN_STEPS before and after; 0 where the vehicle stands (moved less
+    than MIN_PATH_STEP_M)."""
+    d = xy_m[min(step + PATH_SPAN_STEPS, len(xy_m) - 1)] - xy_m[max(step - PATH_SPAN_STEPS, 0)]
     if np.hypot(d[0], d[1]) < MIN_PATH_STEP_M:
         return 0.0
     return float(np.arctan2(d[1], d[0]))
@@ -65,10 +67,12 @@ def lateral_label(xy_m: np.ndarray, lane: np.ndarray, now: int, config: SamplerC
     if np.isfinite(lanes).all():
         # a lane id that changes while the vehicle hardly moves sideways is the map's
         # numbering changing (lanes added or dropped at an intersection), not a lane change
+        # the direction from the ids (1 = leftmost): a few degrees of heading noise in the
+        # target frame turn 30 m of travel into metres of apparent sideways motion
         if lanes[2] != lanes[1] and abs(future) >= config.lane_change_min_m:
-            return LEFT if future > 0 else RIGHT
+            return LEFT if lanes[2] < lanes[1] else RIGHT
         if lanes[1] != lanes[0] and abs(past) >= config.lane_change_min_m:
-            return LEFT if past > 0 else RIGHT
+            return LEFT if lanes[1] < lanes[0] else RIGHT
         return KEEP
     shift = future if abs(future) >= abs(past) else past
     if abs(shift) < config.lateral_threshold_m:

@@ -53,13 +53,16 @@ def test_lateral_from_displacement(shift: float, at: int, expected: int) -> None
     assert lateral_label(_lateral(shift, at), NAN_LANES, 30, CFG) == expected
 
 
-def test_lateral_from_lane_ids_uses_displacement_for_direction() -> None:
+def test_lateral_from_lane_ids_takes_their_direction() -> None:
     lanes = np.full(61, 2.0)
     lanes[45:] = 1.0
     assert (
         lateral_label(_lateral(1.2, 45), lanes, 30, CFG) == LEFT
     )  # below 1.8 m, but a lane change
     assert lateral_label(_lateral(-3.0, 45), np.full(61, 2.0), 30, CFG) == KEEP  # lanes say keep
+    # a frame a few degrees off makes a move to lane 1 (left) look like a drift right
+    off = _lateral(1.2, 45) @ np.array([[np.cos(0.1), -np.sin(0.1)], [np.sin(0.1), np.cos(0.1)]])
+    assert off[-1, 1] < 0 and lateral_label(off, lanes, 30, CFG) == LEFT
 
 
 def test_a_lane_id_change_without_a_sideways_move_is_keep() -> None:
@@ -69,7 +72,7 @@ def test_a_lane_id_change_without_a_sideways_move_is_keep() -> None:
 
 
 @pytest.mark.parametrize(
-    "deg,at,expected", [(90, 35, LEFT), (-90, 35, RIGHT), (90, 15, LEFT), (20, 35, KEEP)]
+    "deg,at,expected", [(90, 35, LEFT), (-90, 35, RIGHT), (90, 15, LEFT), (30, 35, KEEP)]
 )
 def test_turns_are_labelled_by_their_direction_whatever_the_lanes(
     deg: float, at: int, expected: int
