@@ -154,3 +154,33 @@ SIM_DATA := $(DATA)/sim
 sim-data: setup
 	$(BIN)/citf data sumo-set --out $(SIM_DATA) --highway-hours 4 --urban-hours 2 \
 		--chunk-minutes 15 --seed 0 --jobs 2
+
+# Cross-validation by recording group (docs/evaluation.md). cv-data: every real scene cut
+# into windows with its mirrored copy beside it (--split-by none: citf cv makes the folds),
+# and the I-80 car-following windows for recipes that add them. cv-baselines: the first
+# table of docs/results.md; the physics rows take seconds, the two learned recipes ~1 h
+# (one process and one thread each, side by side).
+LANKERSHIM := ../shared/data/ngsim-lankershim-commonroad
+I80 := ../shared/data/ngsim-i80-carfollowing/i80_carfollowing.parquet
+CV_DATA := $(DATA)/cv
+CV := $(BIN)/citf cv --protocol configs/cv/protocol.json
+
+.PHONY: cv-data cv-baselines
+cv-data: setup
+	$(BIN)/citf data convert --format commonroad $(US101) --out $(DATA)/us101.parquet --no-progress
+	$(BIN)/citf data convert --format commonroad $(LANKERSHIM) --out $(DATA)/lankershim.parquet \
+		--no-progress
+	$(BIN)/citf data convert --format i80-carfollowing $(I80) --out $(DATA)/i80.parquet --no-progress
+	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(CV_DATA)/us101 --stride 1 \
+		--split-by none --group-regex 'US101-(\d+)_' --mirror --no-progress
+	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(CV_DATA)/lankershim --stride 1 \
+		--split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --no-progress
+	$(BIN)/citf data samples $(DATA)/i80.parquet --out $(CV_DATA)/i80 --stride 1 --split-by none \
+		--no-progress
+
+cv-baselines: setup
+	mkdir -p $(RUNS)/cv
+	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m; done
+	for r in citf-real lstm-real; do \
+		$(CV) --recipe configs/cv/$$r.json --out $(RUNS)/cv/$$r > $(RUNS)/cv/$$r.log 2>&1 & \
+	done; wait
