@@ -129,14 +129,19 @@ def urban_chunk(index: int, seed: int, minutes: float) -> Chunk:
 def plan_batch(
     highway_hours: float, urban_hours: float, chunk_minutes: float, seed: int
 ) -> list[Chunk]:
-    """Enough chunks of ``chunk_minutes`` for the requested simulated hours of each kind."""
+    """Enough chunks of ``chunk_minutes`` for the requested simulated hours of each kind,
+    highway and urban interleaved in the order they run."""
     if not chunk_minutes > 0 or highway_hours < 0 or urban_hours < 0:
         raise ValueError("chunk minutes must be positive and hours non-negative")
     n_highway = int(np.ceil(highway_hours * 60 / chunk_minutes - 1e-9))
     n_urban = int(np.ceil(urban_hours * 60 / chunk_minutes - 1e-9))
-    return [highway_chunk(i, seed, chunk_minutes) for i in range(n_highway)] + [
-        urban_chunk(i, seed, chunk_minutes) for i in range(n_urban)
-    ]
+    highway = [highway_chunk(i, seed, chunk_minutes) for i in range(n_highway)]
+    urban = [urban_chunk(i, seed, chunk_minutes) for i in range(n_urban)]
+    # interleaved in proportion, so a batch stopped early holds some of both kinds
+    position = [i / n_highway for i in range(n_highway)] + [(i + 0.5) / n_urban for i in
+                                                           range(n_urban)]  # fmt: skip
+    chunks = highway + urban
+    return [chunks[k] for k in np.argsort(position, kind="stable")]
 
 
 def is_done(chunk: Chunk, out_dir: Path) -> bool:
