@@ -176,6 +176,10 @@ class Recipe:
         if spec in PHYSICS_KINDS:
             return Recipe(spec, spec)
         path = Path(spec)
+        if not path.is_file():
+            raise ValueError(
+                f"recipe {spec!r} is neither one of {list(PHYSICS_KINDS)} nor a recipe file"
+            )
         data = _read_json(path)
         _known_keys(
             data, {"name", "model", "stages", "select", "train_domains", "mirror"}, str(path)

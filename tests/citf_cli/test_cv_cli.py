@@ -1,0 +1,93 @@
+"""``citf cv``: writes cv.json and a summary; bad input is one line, exit 2, nothing
+written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from citf_cli.main import main
+from tests.citf_core.crossval.test_run import domains
+
+__all__ = ["domains"]
+
+
+def _protocol_file(domains: dict[str, Path], tmp_path: Path, **changes: object) -> Path:
+    protocol = {
+        "domains": {
+            "highway": {"samples": [str(domains["highway"])], "group_regex": r"hw-(\d+)_"},
+            "urban": {"samples": [str(domains["urban"])], "group_regex": r"city-(\d+)"},
+        },
+        "folds": 3,
+        "draws": 200,
+        **changes,
+    }
+    path = tmp_path / "protocol.json"
+    path.write_text(json.dumps(protocol))
+    return path
+
+
+def test_physics_recipe_writes_the_report(
+    domains: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "cv"
+    code = main(
+        [
+            "cv",
+            "--protocol",
+            str(_protocol_file(domains, tmp_path)),
+            "--recipe",
+            "ca",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    report = json.loads((out / "cv.json").read_text())
+    assert report["recipe"]["model"] == "ca" and report["complete"]
+    assert "highway: 8 recordings" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("change", "recipe", "extra", "message"),
+    [
+        ({"folds": 9}, "cv", [], "cannot fill 9 folds"),
+        ({"colour": 1}, "cv", [], "unknown keys ['colour']"),
+        ({}, "lstm", [], "neither one of"),
+        ({}, "cv", ["--run-folds", "a,b"], "--run-folds"),
+        ({}, "cv", ["--run-folds", "5"], "folds to run"),
+        ({}, "cv", ["--jobs", "0"], "--jobs"),
+    ],
+)
+def test_bad_input_is_one_line_and_writes_nothing(
+    domains: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    change: dict[str, object],
+    recipe: str,
+    extra: list[str],
+    message: str,
+) -> None:
+    out = tmp_path / "cv"
+    protocol = _protocol_file(domains, tmp_path, **change)
+    code = main(["cv", "--protocol", str(protocol), "--recipe", recipe, "--out", str(out), *extra])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_a_recipe_file_with_a_wrong_training_field_is_refused(
+    domains: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    recipe = tmp_path / "r.json"
+    recipe.write_text(
+        json.dumps({"model": "citf", "stages": [{"data": ["real"], "train": {"epochs": "4"}}]})
+    )
+    protocol = _protocol_file(domains, tmp_path)
+    code = main(
+        ["cv", "--protocol", str(protocol), "--recipe", str(recipe), "--out", str(tmp_path / "cv")]
+    )
+    assert code == 2 and "epochs must be int" in capsys.readouterr().err
+    assert not (tmp_path / "cv").exists()
