@@ -13,7 +13,8 @@ Conventions (see ``docs/data.md``):
 * ``lane_id`` comes from the lanelet network: a lanelet's lane is its position counted
   from the left through ``adj_left`` neighbours of the same direction (1 = leftmost);
   a lanelet with no same-direction neighbour (an on-ramp) takes the lane of a successor
-  or predecessor. Positions on no lanelet get ``<NA>``.
+  or predecessor. Where lanelets overlap (intersections) a track keeps the lanelet it is
+  on or one it can drive into (:func:`match_lanelet`). Positions on no lanelet get ``<NA>``.
 """
 
 from __future__ import annotations
@@ -137,5 +138,47 @@ def lanelet_lane_indices(network: LaneletNetwork) -> dict[int, int]:
 def _lanes_at(network: LaneletNetwork, lanes: dict[int, int], df: pd.DataFrame) -> pd.Series:
     points = list(df[["x", "y"]].to_numpy(dtype=np.float64))
     found = network.find_lanelet_by_position(points)
-    values = [next((lanes[i] for i in ids if i in lanes), pd.NA) for ids in found]
+    follows = {
+        ll.lanelet_id: {ll.lanelet_id, *ll.successor, *_same_direction_neighbours(ll)}
+        for ll in network.lanelets
+    }
+    values: list[Any] = []
+    track = df["vehicle_id"].to_numpy()
+    current: int | None = None
+    for row, ids in enumerate(found):
+        if row == 0 or track[row] != track[row - 1]:
+            current = None
+        current = match_lanelet([i for i in ids if i in lanes], current, follows)
+        values.append(pd.NA if current is None else lanes[current])
     return pd.Series(values, index=df.index, dtype="Int64")
+
+
+def _same_direction_neighbours(ll: Any) -> list[int]:
+    out = []
+    if ll.adj_left is not None and ll.adj_left_same_direction:
+        out.append(ll.adj_left)
+    if ll.adj_right is not None and ll.adj_right_same_direction:
+        out.append(ll.adj_right)
+    return out
+
+
+def match_lanelet(
+    candidates: list[int], previous: int | None, follows: dict[int, set[int]]
+) -> int | None:
+    """The lanelet of a track's next position among the lanelets that contain it.
+
+    Lanelets overlap at intersections (every turning and crossing lanelet contains the
+    point), so the first found is arbitrary: keep the lanelet the track is on, else take
+    one it can drive into (a successor or a same-direction neighbour), else the first.
+    previous: the track's lanelet at the row before (None at its start); follows: lanelet
+    id -> itself, its successors and same-direction neighbours.
+    """
+    if not candidates:
+        return None
+    if previous is not None:
+        if previous in candidates:
+            return previous
+        reachable = [c for c in candidates if c in follows.get(previous, ())]
+        if reachable:
+            return reachable[0]
+    return candidates[0]

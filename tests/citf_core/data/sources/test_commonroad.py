@@ -65,3 +65,14 @@ def test_unreadable_file_is_a_value_error(tmp_path: Path) -> None:
     bad.write_text("<commonRoad>")
     with pytest.raises(ValueError, match="not a readable CommonRoad scenario"):
         CommonRoadSource().load(bad)
+
+
+def test_a_track_keeps_its_lanelet_where_lanelets_overlap() -> None:
+    from citf_core.data.sources.commonroad import match_lanelet
+
+    follows = {1: {1, 2}, 2: {2, 3}, 5: {5}, 7: {7}}
+    assert match_lanelet([7, 1], 1, follows) == 1  # still on its lanelet
+    assert match_lanelet([5, 2, 7], 1, follows) == 2  # into its successor, not a crossing one
+    assert match_lanelet([5, 7], 1, follows) == 5  # nothing reachable: the first found
+    assert match_lanelet([5, 7], None, follows) == 5  # the track's first row
+    assert match_lanelet([], 1, follows) is None  # off the map
