@@ -19,6 +19,7 @@ Conventions (see ``docs/data.md``):
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,10 @@ from commonroad.scenario.lanelet import LaneletNetwork
 
 from citf_core.data.kinematics import derive_kinematics, wrap_angle
 from citf_core.data.sources.base import TrackSource
+
+# The 2020a files' intersection fields ("successorsRight" ...) are mapped by the reader
+# itself; it logs one warning per lanelet and file (hundreds per Lankershim conversion).
+logging.getLogger("commonroad.common.reader.file_reader_xml").setLevel(logging.ERROR)
 
 
 class CommonRoadSource(TrackSource):
