@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +69,42 @@ def _validation(
     return subset(train, np.sort(pick))
 
 
+@dataclass(frozen=True)
+class _FoldPlan:
+    """Which folds train and validate a stage of test fold ``fold`` (None: shared)."""
+
+    fold: int | None
+    train_folds: list[int]
+    val_fold: int | None
+
+
+def _train_stage(
+    recipe: Recipe,
+    stage: Stage,
+    stage_dir: Path,
+    domains: list[DomainData],
+    plan: _FoldPlan,
+    manifest: dict[str, Any],
+    init: Path | None,
+    extra: dict[str, Any],
+) -> None:
+    """Train one stage into ``stage_dir`` (resuming its state.pt) and mark it done."""
+    train = _stage_data(stage, domains, plan.train_folds, extra, recipe.mirror)
+    cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
+    val = _validation(domains, plan.val_fold, train, cfg.seed)
+    described = {
+        "data": list(stage.data),
+        "cv_fold": plan.fold,
+        "train_folds": plan.train_folds if stage.uses_folds else None,
+        "val_fold": plan.val_fold,
+    }
+    resume = (stage_dir / "state.pt").exists()
+    summary = fit_samples(
+        train, val, stage_dir, cfg, model_config, manifest, described, resume=resume, init=init
+    )
+    (stage_dir / DONE_FILE).write_text(json.dumps({"train_s": summary["train_s"]}) + "\n")
+
+
 def train_stages(
     recipe: Recipe,
     domains: list[DomainData],
@@ -75,11 +112,12 @@ def train_stages(
     k: int,
     out_dir: Path,
     manifest: dict[str, Any],
-) -> Path:
+) -> Path | None:
     """Run the recipe's stages for test fold ``fold`` and return the checkpoint chosen.
 
     fold None runs only the leading stages that use no fold data (they are shared by all
-    folds, in ``out_dir/shared``). A stage with done.json is not trained again.
+    folds, in ``out_dir/shared``; None is returned when there are none). A stage with
+    done.json is not trained again.
     """
     train_folds, val_fold = training_folds(k, fold if fold is not None else 0, recipe.select)
     init: Path | None = None
@@ -88,35 +126,13 @@ def train_stages(
         shared = not any(s.uses_folds for s in recipe.stages[: i + 1])
         if fold is None and not shared:
             break
-        where = out_dir / "shared" if shared else fold_dir(out_dir, fold)  # type: ignore[arg-type]
+        where = out_dir / "shared" if shared or fold is None else fold_dir(out_dir, fold)
         stage_dir = where / f"stage-{i}"
-        pick = "last.pt" if shared or recipe.select == "last" else "best.pt"
         if not (stage_dir / DONE_FILE).exists():
-            train = _stage_data(stage, domains, train_folds, extra, recipe.mirror)
-            cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
-            val = _validation(domains, None if shared else val_fold, train, cfg.seed)
-            described = {
-                "data": list(stage.data),
-                "cv_fold": fold,
-                "train_folds": train_folds,
-                "val_fold": None if shared else val_fold,
-            }
-            resume = (stage_dir / "state.pt").exists()
-            summary = fit_samples(
-                train,
-                val,
-                stage_dir,
-                cfg,
-                model_config,
-                manifest,
-                described,
-                resume=resume,
-                init=init,
-            )
-            (stage_dir / DONE_FILE).write_text(json.dumps({"train_s": summary["train_s"]}) + "\n")
-        init = stage_dir / pick
-    assert init is not None or fold is None
-    return init  # type: ignore[return-value]
+            plan = _FoldPlan(fold, train_folds, None if shared else val_fold)
+            _train_stage(recipe, stage, stage_dir, domains, plan, manifest, init, extra)
+        init = stage_dir / ("last.pt" if shared or recipe.select == "last" else "best.pt")
+    return init
 
 
 def _stats(model: torch.nn.Module, samples: SampleTensors, dt_s: float) -> np.ndarray:
@@ -145,11 +161,11 @@ def run_fold(
     manifest = read_manifests([f for d in protocol.domains for f in d.samples])
     dt_s = float(manifest["sampler"].get("dt_s", 0.2))
     if recipe.trained:
-        chosen = recipe.train_domains or tuple(d.name for d in domains)
-        trained_on = [d for d in domains if d.name in chosen]
-        model = load_checkpoint(
-            train_stages(recipe, trained_on, fold, protocol.folds, out_dir, manifest)
-        ).model
+        names = recipe.train_domains or tuple(d.name for d in domains)
+        trained_on = [d for d in domains if d.name in names]
+        chosen = train_stages(recipe, trained_on, fold, protocol.folds, out_dir, manifest)
+        assert chosen is not None  # a trained recipe has a stage on the folds
+        model = load_checkpoint(chosen).model
     else:
         model = build_model(recipe.model)
     train_s = time.monotonic() - start
