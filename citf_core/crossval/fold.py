@@ -173,10 +173,10 @@ def run_fold(
     arrays: dict[str, np.ndarray] = {"columns": np.array(STAT_COLUMNS)}
     for d in domains:
         test = subset(d.samples, d.windows([fold], derived=False))
-        names, model_sums = per_recording(_stats(model, test, dt_s), test.recording)
+        recordings, model_sums = per_recording(_stats(model, test, dt_s), test.recording)
         _, ref_sums = per_recording(_stats(reference, test, dt_s), test.recording)
         arrays |= {
-            f"{d.name}/recordings": names,
+            f"{d.name}/recordings": recordings,
             f"{d.name}/model": model_sums,
             f"{d.name}/reference": ref_sums,
         }
