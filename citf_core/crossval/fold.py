@@ -135,6 +135,13 @@ def train_stages(
     return init
 
 
+def _untrained(spec: str) -> torch.nn.Module:
+    """A physics baseline by name, or a model trained elsewhere (folder or checkpoint)."""
+    from citf_core.evaluation.run import load_any_model
+
+    return load_any_model(spec).module
+
+
 def _stats(model: torch.nn.Module, samples: SampleTensors, dt_s: float) -> np.ndarray:
     batches = (samples.batch(slice(i, i + EVAL_BATCH)) for i in range(0, len(samples), EVAL_BATCH))
     return batch_target_stats(model, batches, dt_s)
@@ -167,7 +174,7 @@ def run_fold(
         assert chosen is not None  # a trained recipe has a stage on the folds
         model = load_checkpoint(chosen).model
     else:
-        model = build_model(recipe.model)
+        model = _untrained(recipe.model)
     train_s = time.monotonic() - start
     reference = build_model("cv")
     arrays: dict[str, np.ndarray] = {"columns": np.array(STAT_COLUMNS)}

@@ -137,7 +137,9 @@ class Stage:
 
 @dataclass(frozen=True)
 class Recipe:
-    """What is judged: a physics model, or a trainable one with its stages. ``select``:
+    """What is judged: a physics model, a trainable one with its stages, or a model already
+    trained (an exported folder or checkpoint, scored as it is: only on recordings it was
+    not trained on is its score a held-out one). ``select``:
     the checkpoint each fold evaluates, the best on an inner validation fold (one of the
     training folds, held out of training) or the last of training on all training folds.
     ``mirror``: train on the mirrored copies of the training recordings too (the domains'
@@ -151,9 +153,10 @@ class Recipe:
     mirror: bool = False
 
     def __post_init__(self) -> None:
-        if self.model not in (*PHYSICS_KINDS, *TRAINABLE_KINDS):
+        if self.model not in (*PHYSICS_KINDS, *TRAINABLE_KINDS) and not Path(self.model).exists():
             raise ValueError(
-                f"recipe {self.name}: model must be one of {[*PHYSICS_KINDS, *TRAINABLE_KINDS]}"
+                f"recipe {self.name}: model must be one of {[*PHYSICS_KINDS, *TRAINABLE_KINDS]} "
+                "or an exported model folder or checkpoint"
             )
         if not isinstance(self.mirror, bool):
             raise ValueError(f"recipe {self.name}: mirror must be true or false")
@@ -172,10 +175,13 @@ class Recipe:
 
     @staticmethod
     def from_spec(spec: str) -> Recipe:
-        """A physics model by name (cv, ca, idm) or a recipe JSON file."""
+        """A physics model by name (cv, ca, idm), an exported model folder or checkpoint, or
+        a recipe JSON file."""
         if spec in PHYSICS_KINDS:
             return Recipe(spec, spec)
         path = Path(spec)
+        if path.is_dir() or path.suffix == ".pt":  # a model trained elsewhere
+            return Recipe(path.name, spec)
         if not path.is_file():
             raise ValueError(
                 f"recipe {spec!r} is neither one of {list(PHYSICS_KINDS)} nor a recipe file"

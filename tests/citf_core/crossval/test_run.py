@@ -111,3 +111,17 @@ def test_mirrored_copies_are_trained_on_only_when_the_recipe_asks(
     # training folds 0 and 2: hw groups 1, 2, 4 and city 1, 3 = 8 recordings of equal
     # windows, plus hw-1_1~mirror with the recipe's mirror on
     assert counts[True] * 8 == counts[False] * 9
+
+
+def test_a_model_trained_elsewhere_is_scored_as_it_is(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    shipped = Path("models/citf-default")
+    if not (shipped / "model.ts").is_file():
+        pytest.skip("the shipped model is not in this checkout")
+    report = run_cv(_protocol(domains), Recipe.from_spec(str(shipped)), tmp_path / "shipped")
+    assert report["recipe"]["model"] == str(shipped) and report["complete"]
+    assert report["domains"]["urban"]["metrics"]["ade_m"]["value"] > 0
+    assert not (tmp_path / "shipped" / "fold-0" / "stage-0").exists()  # nothing trained
+    with pytest.raises(ValueError, match="neither one of"):
+        Recipe.from_spec(str(tmp_path / "missing.json"))
