@@ -8,7 +8,7 @@ from typing import Any
 
 from citf_cli.errors import CliError, one_line
 
-FORMATS = ("samples", "table", "ngsim", "highd", "commonroad", "sumo")
+FORMATS = ("samples", "table", "ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 
 
 def register(sub: Any) -> None:
