@@ -67,8 +67,9 @@ def run_cv(
     """Cross-validate ``recipe``; returns the report (also ``out_dir/cv.json``).
 
     folds: the test folds to run (all by default; fewer for quick screening). jobs: folds
-    run at once, each in its own process with ``threads`` torch threads. Resumable: folds
-    with a result and stages marked done are not run again.
+    run at once, each in its own process with ``threads`` torch threads (one process with
+    ``threads`` when jobs is 1; a stage's own ``threads`` applies while it trains).
+    Resumable: folds with a result and stages marked done are not run again.
     """
     folds = list(range(protocol.folds)) if folds is None else folds
     domains = _check(protocol, recipe, folds)
@@ -79,6 +80,9 @@ def run_cv(
         manifest = read_manifests([f for d in protocol.domains for f in d.samples])
         train_stages(recipe, domains, None, protocol.folds, out_dir, manifest)
     if jobs <= 1:
+        import torch
+
+        torch.set_num_threads(threads)
         for fold in folds:
             run_fold(protocol, recipe, domains, fold, out_dir)
     else:
