@@ -1,5 +1,5 @@
 """The cross-validated report: fold results pooled per domain, bootstrap intervals over
-recordings, ratios to constant velocity on the same windows, per-fold points, costs."""
+recording groups, ratios to constant velocity on the same windows, per-fold points, costs."""
 
 from __future__ import annotations
 
@@ -13,24 +13,43 @@ from citf_core.crossval.fold import COST_FILE, RESULT_FILE, fold_dir
 from citf_core.crossval.protocol import Protocol, Recipe
 from citf_core.evaluation.accumulate import STAT_COLUMNS, report_of_sums
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
+from citf_core.evaluation.folds import natural_key, recording_group
 
 RATIO_KEYS = ("rmse_m", "ade_m", "fde_m", "min_ade_m", "min_fde_m")
 
 
+def by_group(
+    names: np.ndarray, stats: np.ndarray, group_regex: str
+) -> tuple[list[str], np.ndarray]:
+    """(groups, summed statistics (G, S)) of per-recording ``stats`` (R, S): the bootstrap
+    draws groups, since the sub-scenes of one scene number are copies of the same traffic
+    (docs/data.md: US-101's ``10_1`` and ``10_3`` are identical)."""
+    groups = [recording_group(str(n), group_regex) for n in names]
+    ordered = sorted(set(groups), key=natural_key)
+    index = np.array([ordered.index(g) for g in groups])
+    sums = np.zeros((len(ordered), stats.shape[1]))
+    np.add.at(sums, index, stats)
+    return ordered, sums
+
+
 def _domain_report(protocol: Protocol, results: list[Any], domain: str) -> dict[str, Any]:
     names = np.concatenate([r[f"{domain}/recordings"] for r in results])
-    model = np.concatenate([r[f"{domain}/model"] for r in results])
-    reference = np.concatenate([r[f"{domain}/reference"] for r in results])
     if len(set(names.tolist())) != names.size:
         raise ValueError(f"domain {domain}: a recording was scored in two folds")
     if not names.size:
         raise ValueError(f"domain {domain}: no recording was scored")
-    counts = draw_counts(names.size, protocol.draws, protocol.seed)
+    regex = next(d.group_regex for d in protocol.domains if d.name == domain)
+    groups, model = by_group(names, np.concatenate([r[f"{domain}/model"] for r in results]), regex)
+    _, reference = by_group(
+        names, np.concatenate([r[f"{domain}/reference"] for r in results]), regex
+    )
+    counts = draw_counts(len(groups), protocol.draws, protocol.seed)
     full = bootstrap_report(model, counts, protocol.level, reference=reference)
     ratio = {k: v for k, v in full.pop("ratio_to_reference").items() if k in RATIO_KEYS}
     cv_report = report_of_sums(reference.sum(axis=0))
     return {
         "recordings": int(names.size),
+        "groups": len(groups),
         "windows": full.pop("samples"),
         "points_at_horizon": full.pop("points_at_horizon"),
         "metrics": full["metrics"],

@@ -1,8 +1,9 @@
-"""Confidence intervals by a bootstrap over recordings.
+"""Confidence intervals by a bootstrap over independent units (recordings or groups of them).
 
 Windows of one vehicle, and vehicles of one scene, are not independent, so the unit that
-is resampled is the recording: each draw takes R recordings with replacement and recomputes
-every metric from the drawn recordings' summed statistics (:mod:`accumulate`). A ratio to a
+is resampled is a recording (``citf cv`` passes recording groups, whose sub-scenes share
+traffic): each draw takes R units with replacement and recomputes every metric from the
+drawn units' summed statistics (:mod:`accumulate`). A ratio to a
 reference model (CV) is taken within each draw, on the same windows (a paired interval).
 """
 

@@ -48,14 +48,15 @@ def cv_table(reports: list[dict[str, Any]], domain: str) -> str:
 
 
 def cv_caption(reports: list[dict[str, Any]], domain: str) -> str:
-    """What the table rests on: recordings, windows, folds, interval level, draws."""
+    """What the table rests on: recordings, groups, windows, folds, interval level, draws."""
     r = reports[0]
     d, p = r["domains"][domain], r["protocol"]
     folds = "all folds" if all(x["complete"] for x in reports) else "not all folds (screening)"
     return (
-        f"{domain}: {d['recordings']} recordings, {d['windows']:,} windows, {p['folds']} folds "
-        f"by recording group ({folds}); brackets: {round(100 * p['level'])} % interval of a "
-        f"bootstrap over recordings ({p['draws']} draws)."
+        f"{domain}: {d['recordings']} recordings in {d['groups']} groups, {d['windows']:,} "
+        f"windows, {p['folds']} folds by recording group ({folds}); brackets: "
+        f"{round(100 * p['level'])} % interval of a bootstrap over recording groups "
+        f"({p['draws']} draws)."
     )
 
 

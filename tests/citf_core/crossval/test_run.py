@@ -50,7 +50,7 @@ def test_physics_recipe_scores_every_recording_once(
 ) -> None:
     report = run_cv(_protocol(domains), Recipe("idm", "idm"), tmp_path / "idm")
     hw = report["domains"]["highway"]
-    assert hw["recordings"] == 8  # the mirrored copy is never scored
+    assert hw["recordings"] == 8 and hw["groups"] == 4  # the mirrored copy is never scored
     assert sum(f["windows"] for f in hw["per_fold"]) == hw["windows"]
     assert report["fold_groups"]["highway"] == {"0": ["1", "2"], "1": ["3"], "2": ["4"]}
     assert report["domains"]["urban"]["recordings"] == 3
@@ -125,3 +125,13 @@ def test_a_model_trained_elsewhere_is_scored_as_it_is(
     assert not (tmp_path / "shipped" / "fold-0" / "stage-0").exists()  # nothing trained
     with pytest.raises(ValueError, match="neither one of"):
         Recipe.from_spec(str(tmp_path / "missing.json"))
+
+
+def test_the_bootstrap_unit_is_the_recording_group() -> None:
+    from citf_core.crossval.report import by_group
+
+    names = np.array(["hw-10_1", "hw-2_1", "hw-10_3"])
+    stats = np.array([[1.0, 2.0], [10.0, 20.0], [100.0, 200.0]])
+    groups, sums = by_group(names, stats, r"hw-(\d+)_")
+    assert groups == ["2", "10"]
+    np.testing.assert_array_equal(sums, [[10.0, 20.0], [101.0, 202.0]])

@@ -38,7 +38,7 @@ def test_cv_section_has_points_intervals_and_ratios(
     assert "### highway" in page and "### urban" in page and "## Text only" in page
     idm_row = next(line for line in page.splitlines() if line.startswith("| IDM |"))
     assert idm_row.count("[") >= 5  # an interval on every horizon with points
-    assert "| points |" in page and "8 recordings" in page
+    assert "| points |" in page and "8 recordings in 4 groups" in page
     assert (tmp_path / "fig" / "cv-0-highway.png").is_file()
 
 
