@@ -3,8 +3,8 @@
 Windows of one vehicle, and vehicles of one scene, are not independent, so the unit that
 is resampled is a recording (``citf cv`` passes recording groups, whose sub-scenes share
 traffic): each draw takes R units with replacement and recomputes every metric from the
-drawn units' summed statistics (:mod:`accumulate`). A ratio to a
-reference model (CV) is taken within each draw, on the same windows (a paired interval).
+drawn units' summed statistics (:mod:`accumulate`). A ratio to a reference model (CV) is
+taken within each draw, on the same windows (a paired interval).
 """
 
 from __future__ import annotations
