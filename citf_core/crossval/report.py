@@ -14,6 +14,7 @@ from citf_core.crossval.protocol import Protocol, Recipe
 from citf_core.evaluation.accumulate import STAT_COLUMNS, report_of_sums
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import natural_key, recording_group
+from citf_core.reporting.cv_tables import interval_text
 
 RATIO_KEYS = ("rmse_m", "ade_m", "fde_m", "min_ade_m", "min_fde_m")
 
@@ -108,22 +109,14 @@ def markdown_summary(report: dict[str, Any]) -> str:
     lines = []
     for name, d in report["domains"].items():
         m, r = d["metrics"], d["ratio_to_cv"]
-        rmse = " / ".join(_fmt(m["rmse_m"][h]) for h in m["rmse_m"])
+        rmse = " / ".join(interval_text(m["rmse_m"][h]) for h in m["rmse_m"])
         points = " / ".join(str(p) for p in d["points_at_horizon"].values())
         lines.append(
             f"{name}: {d['recordings']} recordings, {d['windows']} windows, points {points}\n"
             f"  RMSE 1-5 s {rmse} m\n"
-            f"  ADE {_fmt(m['ade_m'])} m, FDE {_fmt(m['fde_m'])} m, "
-            f"minADE {_fmt(m['min_ade_m'])} m\n"
-            f"  / CV: RMSE 5 s {_fmt(r['rmse_m']['5'], 3)}, ADE {_fmt(r['ade_m'], 3)}"
+            f"  ADE {interval_text(m['ade_m'])} m, FDE {interval_text(m['fde_m'])} m, "
+            f"minADE {interval_text(m['min_ade_m'])} m\n"
+            f"  / CV: RMSE 5 s {interval_text(r['rmse_m']['5'], 3)}, "
+            f"ADE {interval_text(r['ade_m'], 3)}"
         )
     return "\n".join(lines)
-
-
-def _fmt(entry: dict[str, Any], digits: int = 2) -> str:
-    value, (low, high) = entry["value"], entry["ci"]
-    if value is None:
-        return "n/a"
-    if low is None:
-        return f"{value:.{digits}f}"
-    return f"{value:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"

@@ -177,7 +177,7 @@ class PhysicsConfig:
 
 
 @dataclass(frozen=True)
-class IDMConfig:
+class IDMConfig(PhysicsConfig):
     """Lane following: the Intelligent Driver Model along the target's heading behind the
     nearest vehicle ahead in its lane, the lateral velocity decaying to lane keeping.
 
@@ -185,15 +185,10 @@ class IDMConfig:
     Dynamics, table 11.2), not fitted; ``vehicle_length_m`` turns centre distances into
     gaps (the inputs carry no sizes); a neighbour is in the lane within
     ``lane_half_width_m`` of the target's lateral position; the desired speed is
-    ``free_speed_factor`` times the highest speed of the target's history. The spread is
-    as PhysicsConfig's.
+    ``free_speed_factor`` times the highest speed of the target's history. The grid and
+    the spread are PhysicsConfig's.
     """
 
-    history_steps: int = HISTORY_STEPS
-    future_steps: int = FUTURE_STEPS
-    dt_s: float = DT_S
-    sigma0_m: float = 0.3
-    sigma_growth_mps: float = 0.6
     time_headway_s: float = 1.5
     min_gap_m: float = 2.0
     max_accel_mps2: float = 1.0
@@ -204,15 +199,3 @@ class IDMConfig:
     lateral_decay_s: float = 1.5
     substeps: int = 4
     free_speed_factor: float = 1.0
-
-    def __post_init__(self) -> None:
-        _check_positive(self)
-
-    @property
-    def n_modes(self) -> int:
-        """M = 1."""
-        return 1
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-able record."""
-        return asdict(self)

@@ -8,7 +8,8 @@ from typing import Any
 from citf_core.reporting.tables import HORIZONS
 
 
-def _ci(entry: dict[str, Any], digits: int = 2) -> str:
+def interval_text(entry: dict[str, Any], digits: int = 2) -> str:
+    """'value [low, high]' of a {"value", "ci"} entry ('–' without a value)."""
     value, (low, high) = entry["value"], entry["ci"]
     if value is None:
         return "–"
@@ -39,10 +40,10 @@ def cv_table(reports: list[dict[str, Any]], domain: str) -> str:
         d = r["domains"][domain]
         m, ratio = d["metrics"], d["ratio_to_cv"]
         acc = m["maneuver_accuracy"]
-        cells = [r["label"], *(_ci(m["rmse_m"][h]) for h in HORIZONS)]
-        cells += [_ci(m[k]) for k in ("ade_m", "fde_m", "min_ade_m", "nll")]
+        cells = [r["label"], *(interval_text(m["rmse_m"][h]) for h in HORIZONS)]
+        cells += [interval_text(m[k]) for k in ("ade_m", "fde_m", "min_ade_m", "nll")]
         cells.append(f"{acc['lateral']['value']:.3f} / {acc['longitudinal']['value']:.3f}")
-        cells += [_ci(ratio["rmse_m"]["5"], 3), _ci(ratio["ade_m"], 3)]
+        cells += [interval_text(ratio["rmse_m"]["5"], 3), interval_text(ratio["ade_m"], 3)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -62,7 +63,7 @@ def cv_caption(reports: list[dict[str, Any]], domain: str) -> str:
 
 def cv_figure(reports: list[dict[str, Any]], domain: str, out: Path) -> Path:
     """RMSE against the horizon with interval bars, one line per report."""
-    from citf_core.reporting.figures import _pyplot
+    from citf_core.reporting.figures import _pyplot, save_rmse_axes
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -79,11 +80,4 @@ def cv_figure(reports: list[dict[str, Any]], domain: str, out: Path) -> Path:
         shift = [h + 0.06 * (k - len(reports) / 2) for h in x]
         ax.errorbar(shift, y, yerr=[low, high], marker="o", capsize=3, label=r["label"])
     ax.set_title(f"{domain}: cross-validated RMSE")
-    ax.set_xlabel("prediction horizon (s)")
-    ax.set_ylabel("RMSE (m)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_rmse_axes(plt, fig, ax, out)

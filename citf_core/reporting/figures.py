@@ -29,6 +29,11 @@ def rmse_figure(results: list[dict[str, Any]], out: Path) -> Path:
         ax.plot(x, y, marker="o", label=r.get("label", r.get("model")))
     for name, values in PAPER_NGSIM.items():
         ax.plot(x, values, linestyle="--", color="grey", alpha=0.7, label=name)
+    return save_rmse_axes(plt, fig, ax, out)
+
+
+def save_rmse_axes(plt: Any, fig: Any, ax: Any, out: Path) -> Path:
+    """Label an RMSE-per-horizon plot, write it to ``out`` (PNG) and close it."""
     ax.set_xlabel("prediction horizon (s)")
     ax.set_ylabel("RMSE (m)")
     ax.grid(alpha=0.3)
