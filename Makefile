@@ -40,8 +40,8 @@ clean:
 # core each, in two recipes: "mixed" = 3 epochs on SUMO + US-101 (~13 min) then 8 min of
 # fine-tuning on US-101; "real" = 8 min on US-101 alone, seeds 0, 1, 2; two runs at a
 # time, so every time-budgeted run has a core to itself). Each model ships the candidate
-# with the best validation ADE (US-101 scenes $(VAL_GROUPS)). docs/results.md describes
-# what came out.
+# with the best validation ADE (US-101 scenes $(VAL_GROUPS)); docs/results.md says what
+# its single-split numbers were worth.
 # The validation scenes are the ones `citf data val-groups` picks by maneuver mix (labels
 # only; docs/data.md): a split by scene number alone (13, 14) held 27 speed changes in
 # 4,118 windows, so it selected checkpoints for steady traffic.
@@ -92,7 +92,7 @@ train-default: setup
 	cp $$($(BEST_OF) $(addprefix $(RUNS)/lstm-,$(CANDIDATES)))/best.pt $(RUNS)/lstm-final.pt
 
 # Seed 1 of the mixed recipe for both models (~22 min): is the shipped result one lucky
-# seed? Not candidates; docs/results.md shows them beside the shipped rows.
+# seed? Not candidates; scored on the old test scenes 15 and 16.
 .PHONY: seed-check
 seed-check: setup
 	for m in citf lstm; do \
@@ -120,29 +120,12 @@ ablations: setup
 		--fraction 0.25 --no-progress
 	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
 
-# Every evaluation docs/results.md shows (held-out US-101 test scenes 15 and 16), then the page.
+# The runs docs/results.md shows (the cross-validated baselines, and the shipped model
+# scored as it is: only its urban row is held out), then the page.
 TEST_DATA := --data $(DATA)/samples-us101 --split test
 .PHONY: results
-results: setup
-	mkdir -p $(RUNS)/eval
-	$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --json $(RUNS)/eval/citf.json
-	$(BIN)/citf evaluate --model $(RUNS)/lstm-final.pt $(TEST_DATA) --json $(RUNS)/eval/lstm.json
-	$(BIN)/citf evaluate --model cv $(TEST_DATA) --json $(RUNS)/eval/cv.json
-	$(BIN)/citf evaluate --model ca $(TEST_DATA) --json $(RUNS)/eval/ca.json
-	for m in citf lstm; do for c in $(CANDIDATES) default; do \
-		$(BIN)/citf evaluate --model $(RUNS)/$$m-$$c/best.pt $(TEST_DATA) \
-			--json $(RUNS)/eval/$$m-$$c.json; \
-	done; done
-	for k in 3 5 8; do \
-		$(BIN)/citf evaluate --model models/citf-default $(TEST_DATA) --drop-frames $$k \
-			--json $(RUNS)/eval/citf-drop$$k.json; \
-		$(BIN)/citf evaluate --model cv $(TEST_DATA) --drop-frames $$k --json $(RUNS)/eval/cv-drop$$k.json; \
-	done
-	for v in A B C D E F; do \
-		$(BIN)/citf evaluate --model $(RUNS)/ablation-$$v/best.pt $(TEST_DATA) \
-			--json $(RUNS)/eval/ablation-$$v.json; \
-	done
-	$(BIN)/citf evaluate --model $(RUNS)/citf-25pct/best.pt $(TEST_DATA) --json $(RUNS)/eval/citf-25pct.json
+results: cv-baselines
+	$(CV) --recipe models/citf-default --out $(RUNS)/cv/shipped
 	$(BIN)/citf report --spec docs/results.spec.json
 
 # Simulated training traffic: 4 h of highway and 2 h of urban arterial in 15-minute
