@@ -44,6 +44,7 @@ def labelled_tracks_figure(
     the road's main direction against time (right), where lane changes show as steps."""
     from citf_core.reporting.figures import _pyplot
 
+    vehicles = pick_tracks(samples, recording, count)  # refuses an unknown recording
     plt = _pyplot()
     fig, (ax, side) = plt.subplots(1, 2, figsize=(12, 6))
     origin = samples.tensors["origin_xy_m"].numpy().astype(np.float64)
@@ -52,7 +53,7 @@ def labelled_tracks_figure(
     lateral = samples.tensors["lateral"].numpy()
     in_rec = samples.recording == recording
     axes = _road_axes(origin[in_rec])
-    for v in pick_tracks(samples, recording, count):
+    for v in vehicles:
         rows = np.flatnonzero(in_rec & (ids == v))
         rows = rows[np.argsort(t_s[rows])]
         xy = origin[rows]

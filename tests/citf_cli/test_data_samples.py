@@ -47,7 +47,7 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
     "extra,message",
     [
         (["--drop-frames", "4"], "--drop-frames must be one of"),
-        (["--split-by", "scene"], "split must be 'track' or 'recording'"),
+        (["--split-by", "scene"], "split must be 'track', 'recording' or 'none'"),
         (["--stride", "0"], "--stride must be at least 1"),
         (["--fraction", "1.5"], "fraction must be in"),
         (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
