@@ -181,9 +181,10 @@ class IDMConfig(PhysicsConfig):
     """Lane following: the Intelligent Driver Model along the target's heading behind the
     nearest vehicle ahead in its lane, the lateral velocity decaying to lane keeping.
 
-    IDM parameters are the textbook passenger-car values (Treiber and Kesting, Traffic Flow
-    Dynamics, table 11.2), not fitted; ``vehicle_length_m`` turns centre distances into
-    gaps (the inputs carry no sizes); a neighbour is in the lane within
+    IDM parameters are round passenger-car values near those of Treiber, Hennecke and
+    Helbing (2000: T 1.6 s, s0 2 m, a 0.73 m/s², b 1.67 m/s²), not fitted;
+    ``vehicle_length_m`` turns centre distances into gaps (the inputs carry no sizes); a
+    neighbour is in the lane within
     ``lane_half_width_m`` of the target's lateral position; the desired speed is
     ``free_speed_factor`` times the highest speed of the target's history. The grid and
     the spread are PhysicsConfig's.
