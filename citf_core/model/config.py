@@ -184,10 +184,9 @@ class IDMConfig(PhysicsConfig):
     IDM parameters are round passenger-car values near those of Treiber, Hennecke and
     Helbing (2000: T 1.6 s, s0 2 m, a 0.73 m/s², b 1.67 m/s²), not fitted;
     ``vehicle_length_m`` turns centre distances into gaps (the inputs carry no sizes); a
-    neighbour is in the lane within
-    ``lane_half_width_m`` of the target's lateral position; the desired speed is
-    ``free_speed_factor`` times the highest speed of the target's history. The grid and
-    the spread are PhysicsConfig's.
+    neighbour is in the lane within ``lane_half_width_m`` of the target's lateral position;
+    the desired speed is ``free_speed_factor`` times the highest speed of the target's
+    history. The grid and the spread are PhysicsConfig's.
     """
 
     time_headway_s: float = 1.5
