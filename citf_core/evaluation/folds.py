@@ -13,9 +13,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-# A recording made from another by augmentation ("<name>~mirror"): it belongs to the group
-# of its original and is only ever trained on.
-DERIVED_MARK = "~"
+from citf_core.data.mirror import is_mirrored, original_name
 
 
 def natural_key(text: str) -> tuple[tuple[int, int | str], ...]:
@@ -27,7 +25,7 @@ def natural_key(text: str) -> tuple[tuple[int, int | str], ...]:
 def recording_group(recording: str, group_regex: str) -> str:
     """The group of a recording: the regex's first capture group (or whole match) on the
     name of the recording it derives from; ValueError if it does not match."""
-    original = recording.split(DERIVED_MARK)[0]
+    original = original_name(recording)
     match = re.search(group_regex, original)
     if match is None:
         raise ValueError(f"recording {original!r} does not match the group regex {group_regex!r}")
@@ -35,8 +33,9 @@ def recording_group(recording: str, group_regex: str) -> str:
 
 
 def is_derived(recording: str) -> bool:
-    """True for an augmented copy of a recording (never evaluated)."""
-    return DERIVED_MARK in recording
+    """True for an augmented (mirrored) copy of a recording: it belongs to its original's
+    group and is only ever trained on."""
+    return is_mirrored(recording)
 
 
 def assign_folds(groups: Iterable[str], k: int) -> dict[str, int]:
