@@ -29,8 +29,8 @@ def add_plot_labels(sub: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from citf_core.crossval.data import load_all_splits
     from citf_core.reporting.labels import labelled_tracks_figure
+    from citf_core.sampling.shards import load_all_splits
 
     if args.tracks < 1:
         raise CliError(f"--tracks must be at least 1, got {args.tracks}")

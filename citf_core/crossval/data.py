@@ -12,7 +12,7 @@ import torch
 
 from citf_core.crossval.protocol import Domain
 from citf_core.evaluation.folds import assign_folds, is_derived, recording_group
-from citf_core.sampling.shards import SPLITS, SampleTensors, load_split
+from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.training.run import check_same_windows, concat, read_samples_manifest
 
 
@@ -20,14 +20,6 @@ def subset(samples: SampleTensors, index: np.ndarray) -> SampleTensors:
     """The windows ``index`` (int array) of ``samples``."""
     idx = torch.from_numpy(np.asarray(index, dtype=np.int64))
     return SampleTensors({k: v[idx] for k, v in samples.tensors.items()}, samples.recording[index])
-
-
-def load_all_splits(folder: Path) -> SampleTensors:
-    """Every window of a samples folder, whatever split it was written to."""
-    parts = [load_split(folder, s) for s in SPLITS if any((folder / s).glob("shard-*.npz"))]
-    if not parts:
-        raise ValueError(f"{folder}: holds no samples")
-    return concat(parts)
 
 
 def read_manifests(folders: Iterable[Path]) -> dict[str, Any]:

@@ -111,3 +111,12 @@ def load_split(samples_dir: Path, split: str) -> SampleTensors:
     if not files:
         raise ValueError(f"no shards for split {split!r} under {samples_dir}")
     return tensors_from_arrays([dict(np.load(f)) for f in files])
+
+
+def load_all_splits(samples_dir: Path) -> SampleTensors:
+    """Every window of a samples folder, whatever split it was written to (``citf cv``
+    makes its own folds)."""
+    files = [f for split in SPLITS for f in sorted((samples_dir / split).glob("shard-*.npz"))]
+    if not files:
+        raise ValueError(f"{samples_dir}: holds no samples")
+    return tensors_from_arrays([dict(np.load(f)) for f in files])
