@@ -17,11 +17,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from citf_core.crossval.data import DomainData, load_all_splits, read_manifests, subset
+from citf_core.crossval.data import DomainData, subset
 from citf_core.crossval.protocol import REAL, Protocol, Recipe, Stage
 from citf_core.evaluation.accumulate import STAT_COLUMNS, batch_target_stats
 from citf_core.model.registry import build_model
-from citf_core.sampling.shards import SampleTensors
+from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.training.config import TrainConfig
 from citf_core.training.run import concat, fit_samples
 
@@ -156,16 +156,21 @@ def per_recording(stats: np.ndarray, recording: np.ndarray) -> tuple[np.ndarray,
 
 
 def run_fold(
-    protocol: Protocol, recipe: Recipe, domains: list[DomainData], fold: int, out_dir: Path
+    protocol: Protocol,
+    recipe: Recipe,
+    domains: list[DomainData],
+    fold: int,
+    out_dir: Path,
+    manifest: dict[str, Any],
 ) -> Path:
-    """Train (if the recipe trains) and score fold ``fold``; returns its result file."""
+    """Train (if the recipe trains) and score fold ``fold``; returns its result file.
+    manifest: the domains' samples manifest (their sampler and features)."""
     from citf_core.model.checkpoint import load_checkpoint
 
     here = fold_dir(out_dir, fold)
     if (here / RESULT_FILE).exists():
         return here / RESULT_FILE
     start = time.monotonic()
-    manifest = read_manifests([f for d in protocol.domains for f in d.samples])
     dt_s = float(manifest["sampler"].get("dt_s", 0.2))
     if recipe.trained:
         names = recipe.train_domains or tuple(d.name for d in domains)

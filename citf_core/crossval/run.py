@@ -17,9 +17,11 @@ from citf_core.crossval.report import cv_report
 REPORT_FILE = "cv.json"
 
 
-def _check(protocol: Protocol, recipe: Recipe, folds: list[int]) -> list[DomainData]:
-    """Load every domain and refuse what would fail later: bad folds, unknown training
-    domains, extra samples cut unlike the domains'."""
+def _check(
+    protocol: Protocol, recipe: Recipe, folds: list[int]
+) -> tuple[list[DomainData], dict[str, Any]]:
+    """(every domain loaded, their samples manifest), refusing what would fail later: bad
+    folds, unknown training domains, extra samples cut unlike the domains'."""
     bad = [f for f in folds if not 0 <= f < protocol.folds]
     if bad or not folds or len(set(folds)) != len(folds):
         raise ValueError(f"folds to run must be distinct, in 0..{protocol.folds - 1}: {folds}")
@@ -39,12 +41,17 @@ def _check(protocol: Protocol, recipe: Recipe, folds: list[int]) -> list[DomainD
     for folder in extra:
         if not folder.is_dir():
             raise ValueError(f"recipe {recipe.name}: samples folder {folder} does not exist")
-    read_manifests([*(f for d in protocol.domains for f in d.samples), *extra])
-    return domains
+    manifest = read_manifests([*(f for d in protocol.domains for f in d.samples), *extra])
+    return domains, manifest
 
 
 def _fold_worker(
-    protocol: Protocol, recipe: Recipe, fold: int, out_dir: Path, threads: int
+    protocol: Protocol,
+    recipe: Recipe,
+    fold: int,
+    out_dir: Path,
+    threads: int,
+    manifest: dict[str, Any],
 ) -> Path:
     import torch
 
@@ -53,7 +60,7 @@ def _fold_worker(
     limit_blas_threads(threads)
     torch.set_num_threads(threads)
     domains = [load_domain(d, protocol.folds) for d in protocol.domains]
-    return run_fold(protocol, recipe, domains, fold, out_dir)
+    return run_fold(protocol, recipe, domains, fold, out_dir, manifest)
 
 
 def run_cv(
@@ -72,24 +79,24 @@ def run_cv(
     Resumable: folds with a result and stages marked done are not run again.
     """
     folds = list(range(protocol.folds)) if folds is None else folds
-    domains = _check(protocol, recipe, folds)
+    domains, manifest = _check(protocol, recipe, folds)
     start = time.monotonic()
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "recipe.json").write_text(json.dumps(recipe.to_dict(), indent=2) + "\n")
     if recipe.trained:  # stages that use no fold data run once, before the folds
-        manifest = read_manifests([f for d in protocol.domains for f in d.samples])
         train_stages(recipe, domains, None, protocol.folds, out_dir, manifest)
     if jobs <= 1:
         import torch
 
         torch.set_num_threads(threads)
         for fold in folds:
-            run_fold(protocol, recipe, domains, fold, out_dir)
+            run_fold(protocol, recipe, domains, fold, out_dir, manifest)
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [
-                pool.submit(_fold_worker, protocol, recipe, f, out_dir, threads) for f in folds
+                pool.submit(_fold_worker, protocol, recipe, f, out_dir, threads, manifest)
+                for f in folds
             ]
             for future in futures:
                 future.result()

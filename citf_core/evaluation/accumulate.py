@@ -153,17 +153,9 @@ class MetricSums:
         return report_of_sums(self.sums)
 
 
-@torch.no_grad()
 def evaluate_batches(model: torch.nn.Module, batches: Any, dt_s: float = 0.2) -> dict[str, Any]:
     """Metrics of ``model`` (eager or scripted) over an iterable of Batch."""
-    from citf_core.model.inputs import predict
-
-    sums = MetricSums(dt_s=dt_s)
-    model.eval()
-    for batch in batches:
-        pred = predict(model, batch)
-        sums.add(pred, batch.future_xy_m, batch.future_mask, batch.lateral, batch.longitudinal)
-    return sums.result()
+    return report_of_sums(batch_target_stats(model, batches, dt_s).sum(axis=0))
 
 
 @torch.no_grad()
