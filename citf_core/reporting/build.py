@@ -21,15 +21,26 @@ from citf_core.reporting.figures import rmse_figure, scene_figure
 from citf_core.reporting.tables import relative_to, rmse_table
 
 
-def _load(entry: dict[str, Any], base: Path) -> dict[str, Any]:
+def _read_result(
+    entry: dict[str, Any], base: Path, file_kind: str, what: str, keys: tuple[str, ...]
+) -> Any:
+    """The JSON file (a ``file_kind``) an entry of the spec names, refused unless it is a
+    ``what``: an object holding ``keys``."""
     path = base / entry["path"]
     try:
         result = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read evaluation JSON: {exc}") from exc
-    for key in ("rmse_m", "ade_m", "samples"):
-        if key not in result:
-            raise ValueError(f"{path}: not a citf evaluate result (no {key!r})")
+        raise ValueError(f"{path}: cannot read {file_kind}: {exc}") from exc
+    missing = [k for k in keys if not isinstance(result, dict) or k not in result]
+    if missing:
+        raise ValueError(f"{path}: not a {what} (no {missing[0]!r})")
+    return result
+
+
+def _load(entry: dict[str, Any], base: Path) -> dict[str, Any]:
+    result = _read_result(
+        entry, base, "evaluation JSON", "citf evaluate result", ("rmse_m", "ade_m", "samples")
+    )
     return {
         **result,
         "label": entry.get("label", result.get("model")),
@@ -44,13 +55,7 @@ def _link(written: Path, figures: Path, page_dir: Path) -> str:
 
 
 def _load_cv(entry: dict[str, Any], base: Path) -> dict[str, Any]:
-    path = base / entry["path"]
-    try:
-        report = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read cv report: {exc}") from exc
-    if not isinstance(report, dict) or "domains" not in report:
-        raise ValueError(f"{path}: not a citf cv report (no 'domains')")
+    report = _read_result(entry, base, "cv report", "citf cv report", ("domains",))
     return {**report, "label": entry.get("label", report.get("recipe", {}).get("name"))}
 
 
