@@ -65,41 +65,33 @@ class RoadPlan:
         return {e.edge_id: e.lanes for e in self.edges}
 
 
+def _write_elements(path: Path, root: str, elements: list[str]) -> Path:
+    """``<root>`` holding one element per line, written to ``path``."""
+    path.write_text(f"<{root}>\n" + "".join(f"  {e}\n" for e in elements) + f"</{root}>\n")
+    return path
+
+
 def write_plain_xml(plan: RoadPlan, out_dir: Path) -> list[Path]:
     """Write the nodes, edges and (if any) connections files; returns their paths."""
-    nodes = out_dir / f"{plan.name}.nod.xml"
-    edges = out_dir / f"{plan.name}.edg.xml"
-    nodes.write_text(
-        "<nodes>\n"
-        + "".join(
-            f'  <node id="{n}" x="{x:g}" y="{y:g}" type="{kind}"/>\n'
-            for n, x, y, kind in plan.nodes
-        )
-        + "</nodes>\n"
-    )
-    edges.write_text(
-        "<edges>\n"
-        + "".join(
-            f'  <edge id="{e.edge_id}" from="{e.from_node}" to="{e.to_node}" '
-            f'numLanes="{e.lanes}" speed="{e.speed_mps:g}" width="{LANE_WIDTH_M}"'
-            + (f' shape="{e.shape}"' if e.shape else "")
-            + "/>\n"
-            for e in plan.edges
-        )
-        + "</edges>\n"
-    )
-    if not plan.connections:
-        return [nodes, edges]
-    cons = out_dir / f"{plan.name}.con.xml"
-    cons.write_text(
-        "<connections>\n"
-        + "".join(
-            f'  <connection from="{a}" to="{b}" fromLane="{i}" toLane="{j}"/>\n'
+    nodes = [f'<node id="{n}" x="{x:g}" y="{y:g}" type="{kind}"/>' for n, x, y, kind in plan.nodes]
+    edges = [
+        f'<edge id="{e.edge_id}" from="{e.from_node}" to="{e.to_node}" '
+        f'numLanes="{e.lanes}" speed="{e.speed_mps:g}" width="{LANE_WIDTH_M}"'
+        + (f' shape="{e.shape}"' if e.shape else "")
+        + "/>"
+        for e in plan.edges
+    ]
+    files = [
+        _write_elements(out_dir / f"{plan.name}.nod.xml", "nodes", nodes),
+        _write_elements(out_dir / f"{plan.name}.edg.xml", "edges", edges),
+    ]
+    if plan.connections:
+        cons = [
+            f'<connection from="{a}" to="{b}" fromLane="{i}" toLane="{j}"/>'
             for a, b, i, j in plan.connections
-        )
-        + "</connections>\n"
-    )
-    return [nodes, edges, cons]
+        ]
+        files.append(_write_elements(out_dir / f"{plan.name}.con.xml", "connections", cons))
+    return files
 
 
 def build_plan(plan: RoadPlan, out_dir: Path) -> tuple[Path, list[str]]:
