@@ -141,7 +141,7 @@ sim-data: setup
 # Cross-validation by recording group (docs/evaluation.md). cv-data: every real scene cut
 # into windows with its mirrored copy beside it (--split-by none: citf cv makes the folds),
 # and the I-80 car-following windows for recipes that add them. cv-baselines: the first
-# table of docs/results.md; the physics rows take seconds, the two learned recipes ~1 h
+# table of docs/results.md; the physics rows take 15-60 s, the two learned recipes ~1 h
 # (one process and one thread each, side by side).
 LANKERSHIM := ../shared/data/ngsim-lankershim-commonroad
 I80 := ../shared/data/ngsim-i80-carfollowing/i80_carfollowing.parquet
