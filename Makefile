@@ -26,8 +26,10 @@ pytest: setup
 
 test: lint typecheck pytest
 
+HOST ?= 127.0.0.1
+PORT ?= 8000
 run: setup
-	$(BIN)/citf serve --model models/citf-default --host 127.0.0.1 --port 8000
+	$(BIN)/citf serve --model models/citf-default --host $(HOST) --port $(PORT)
 
 bench: setup
 	$(BIN)/python bench/features.py
