@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from citf_cli.errors import CliError, one_line
+from citf_cli.progress import Progress
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -95,8 +96,6 @@ def _check_replaceable(out: Path, inputs: list[Path]) -> None:
 
 def run_samples(args: argparse.Namespace) -> int:
     """Handler of ``citf data samples``."""
-    from tqdm import tqdm
-
     from citf_core.features import FeatureConfig
     from citf_core.runtime import limit_blas_threads
     from citf_core.sampling import SamplerConfig
@@ -128,7 +127,7 @@ def run_samples(args: argparse.Namespace) -> int:
     partial = args.out.with_name(f".{args.out.name}.partial")
     shutil.rmtree(partial, ignore_errors=True)
     try:
-        with tqdm(unit="recording", disable=args.no_progress, delay=2.0, desc="samples") as bar:
+        with Progress("samples", "recording", enabled=not args.no_progress, delay_s=2.0) as bar:
             manifest = write_samples(
                 _recordings(args.inputs, args.segment_m),
                 partial,

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from citf_cli.errors import FILE_ERRORS, CliError, one_line
+from citf_cli.progress import Progress
 
 READ_ERRORS: tuple[type[BaseException], ...] = (*FILE_ERRORS, ValueError)  # bad JSON too
 
@@ -72,14 +72,12 @@ def _read_config(args: argparse.Namespace) -> Any:
 
 
 def _run_sumo(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from citf_core.data.stats import table_stats
     from citf_core.data.sumo.runner import generate_sumo_dataset
     from citf_core.data.table import read_track_table
 
     config = _read_config(args)
-    bar = tqdm(desc="rows written", unit="rows", file=sys.stderr, disable=args.no_progress)
+    bar = Progress("rows written", "rows", enabled=not args.no_progress)
     try:
         result = generate_sumo_dataset(config, args.out, progress=bar.update)
     except RuntimeError as exc:

@@ -18,6 +18,7 @@ from citf_cli.data_labels import add_plot_labels
 from citf_cli.data_samples import add_samples
 from citf_cli.data_sumo import add_sumo, add_sumo_set
 from citf_cli.errors import CliError, one_line
+from citf_cli.progress import Progress, is_terminal
 
 FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 TABLE_SUFFIXES = (".parquet", ".csv")
@@ -53,7 +54,9 @@ def _add_convert(sub: Any) -> None:
 def _make_source(args: argparse.Namespace) -> Any:
     from citf_core.data.sources import make_source
 
-    return make_source(args.format, not args.no_progress, args.sumo_vtypes, args.sumo_net)
+    # The sources' own bars are tqdm's: shown on a terminal only.
+    progress = not args.no_progress and is_terminal()
+    return make_source(args.format, progress, args.sumo_vtypes, args.sumo_net)
 
 
 def _run_convert(args: argparse.Namespace) -> int:
@@ -64,15 +67,13 @@ def _run_convert(args: argparse.Namespace) -> int:
     _check_table_path(args.out)
     if args.hz is not None and not 0 < args.hz <= MAX_HZ:
         raise CliError(f"--hz must be positive and at most {MAX_HZ:g}, got {args.hz}")
-    from tqdm import tqdm
-
     from citf_core.data.resample import resample_track_table
     from citf_core.data.sources.base import MIN_TRACK_ROWS
     from citf_core.data.writer import TrackTableWriter
 
     def write(writer: TrackTableWriter) -> None:
         source = _user_errors(lambda: _make_source(args))
-        bar = tqdm(desc="rows written", unit="rows", file=sys.stderr, disable=args.no_progress)
+        bar = Progress("rows written", "rows", enabled=not args.no_progress)
         for chunk in source.iter_tables(args.input):
             writer.write(resample_track_table(chunk, args.hz) if args.hz else chunk)
             bar.update(len(chunk))

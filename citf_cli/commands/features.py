@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from citf_cli.errors import CliError
+from citf_cli.progress import Progress
 from citf_cli.tables import numeric_column, read_table, table_format, write_table
 
 INPUT_COLUMNS = ("t", "vehicle_id", "x", "y", "vx", "vy", "ax", "ay")
@@ -92,8 +93,6 @@ def _compute(
     config: Any,
     path: Path,
 ) -> np.ndarray:
-    from tqdm import tqdm
-
     from citf_core.features import compute_table_features
     from citf_core.runtime import limit_blas_threads
 
@@ -102,7 +101,7 @@ def _compute(
     vel = np.stack([cols["vx"], cols["vy"]], axis=1)
     acc = np.stack([cols["ax"], cols["ay"]], axis=1)
     # delay: the bar appears only for inputs that take more than a couple of seconds.
-    with tqdm(total=int(np.unique(frame).size), unit="frame", delay=2.0, desc="features") as bar:
+    with Progress("features", "frame", int(np.unique(frame).size), delay_s=2.0) as bar:
         try:
             return compute_table_features(frame, ids, pos, vel, acc, dt, config, bar.update)
         except ValueError as exc:
