@@ -12,11 +12,19 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError
+from citf_cli.errors import CliError, one_line
+from citf_cli.progress import Progress
+
+# The extra of pyproject.toml that installs each third-party module replay imports: a
+# service-only install lacks the table readers.
+EXTRAS = {"pandas": "data", "pyarrow": "data", "commonroad": "data", "httpx": "service",
+          "websockets": "service"}  # fmt: skip
 
 
 def register(subparsers: Any) -> None:
@@ -43,12 +51,13 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handler: load, plan the sessions, replay, print (and write) the summary."""
-    from service.client import ReplayConfig, run_replay, summarize
-    from service.client.replay import plan_sessions
-
     if args.sessions < 1:
         raise CliError(f"--sessions must be >= 1, not {args.sessions}")
-    recordings = load_recordings(args.recording, args.format)
+    with needs_extras():
+        from service.client import ReplayConfig, run_replay, summarize
+        from service.client.replay import plan_sessions
+
+        recordings = load_recordings(args.recording, args.format)
     try:
         config = ReplayConfig(args.url, args.transport, args.speed, args.rate, args.timeout)
         plans = plan_sessions(recordings, args.sessions, args.rate, args.offset, args.duration)
@@ -65,26 +74,40 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-async def _replay(run_replay: Any, plans: list, config: Any, total: int, progress: bool) -> Any:
-    from tqdm import tqdm
+@contextlib.contextmanager
+def needs_extras() -> Iterator[None]:
+    """Turn the import of a missing third-party module into a CliError naming its extra."""
+    try:
+        yield
+    except ModuleNotFoundError as exc:
+        extra = EXTRAS.get((exc.name or "").partition(".")[0])
+        if extra is None:
+            raise
+        raise CliError(
+            f"{exc.name} is not installed (a service-only install?): pip install 'citf[{extra}]'"
+        ) from exc
 
-    with tqdm(total=total, unit="req", disable=None if progress else True) as bar:
+
+async def _replay(run_replay: Any, plans: list, config: Any, total: int, progress: bool) -> Any:
+    with Progress("replay", "req", total, enabled=progress) as bar:
         return await run_replay(plans, config, lambda _sid, _record: bar.update(1))
 
 
 def load_recordings(path: Path, fmt: str | None) -> list[Any]:
     """Every recording of the file as a :class:`service.client.Recording`."""
+    if not path.exists():
+        raise CliError(f"{path}: no such file or directory")
     from citf_core.data.sources import make_source
     from citf_core.data.table import read_track_table
     from service.client import Recording
     from service.client.recording import FIELDS
 
-    if not path.exists():
-        raise CliError(f"{path}: no such file or directory")
     try:
         table = read_track_table(path) if fmt is None else make_source(fmt).load(path)
     except (ValueError, OSError) as exc:
         raise CliError(f"cannot read {path}: {exc}") from exc
+    except ImportError as exc:  # pandas without a Parquet engine: not a ModuleNotFoundError
+        raise CliError(f"cannot read {path}: {one_line(exc)}; pip install 'citf[data]'") from exc
     if len(table) == 0:
         raise CliError(f"{path}: no rows")
     return [
