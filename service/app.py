@@ -13,6 +13,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
+from starlette.middleware.gzip import GZipMiddleware
 
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
@@ -28,6 +29,8 @@ from service.predictor import ModelIdentity, Predictor
 from service.session import InputError, SessionConfig
 from service.session.store import SessionStore
 from service.settings import ServiceSettings
+
+GZIP_MIN_BYTES = 1024  # answers from this size on are gzipped for clients that accept it
 
 
 def create_app(settings: ServiceSettings, model: ExportedModel | None = None) -> FastAPI:
@@ -68,6 +71,9 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     app.add_exception_handler(HTTPException, on_http_error)
     app.add_exception_handler(InputError, on_input_error)
     app.add_exception_handler(QueueFullError, _on_queue_full)
+    # Inside the metrics, so that the latency includes compressing; smaller answers (an
+    # error, a pending list) are not worth it.
+    app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_BYTES)
     app.add_middleware(RequestMetrics, metrics=metrics)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     if settings.replica_name:
