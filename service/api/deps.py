@@ -4,11 +4,30 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Header, Request
 
 from service.metrics import ServiceMetrics
 from service.predictor import Predictor
+from service.session import InputError
 from service.session.store import SessionStore
+
+
+class SessionHeaderError(InputError):
+    """``X-Session-Id`` names another session than the request (400): the load balancer
+    routes by the header, the service by the body, path or query, so they must agree."""
+
+    kind = "session_id_mismatch"
+    status = 400
+
+
+def check_session_header(header: str | None, session_id: str | None, where: str) -> None:
+    """SessionHeaderError unless an ``X-Session-Id`` header, if sent, is ``session_id``
+    (``where``: the request's own field, e.g. "the body's session_id")."""
+    if header is not None and header != session_id:
+        raise SessionHeaderError(
+            "session_id",
+            f"the X-Session-Id header {header!r} differs from {where} {session_id!r}",
+        )
 
 
 def _predictor(request: Request) -> Predictor:
@@ -23,6 +42,11 @@ def _metrics(request: Request) -> ServiceMetrics:
     return request.app.state.metrics
 
 
+def _session_header(x_session_id: Annotated[str | None, Header()] = None) -> str | None:
+    return x_session_id
+
+
 PredictorDep = Annotated[Predictor, Depends(_predictor)]
 StoreDep = Annotated[SessionStore, Depends(_store)]
 MetricsDep = Annotated[ServiceMetrics, Depends(_metrics)]
+SessionHeaderDep = Annotated[str | None, Depends(_session_header)]

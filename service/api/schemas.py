@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StringConstraints
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    StrictFloat,
+    StrictInt,
+    StringConstraints,
+    Tag,
+    field_validator,
+)
 
 from service.session import Observation
 from service.session.validate import MAX_ACCEL_MPS2, MAX_SPEED_MPS
@@ -20,12 +31,42 @@ Accel = Annotated[
 Heading = Annotated[StrictFloat, Field(ge=-1e3, le=1e3, description="rad, from the world x axis")]
 Size = Annotated[StrictFloat, Field(gt=0, le=100, description="m")]
 Time = Annotated[StrictFloat, Field(ge=0, le=1e10, description="s")]
+
+
+def _id_kind(value: Any) -> str | None:
+    """Which member of VehicleKey validates ``value``: errors then name that member's limits
+    (an empty string gets "at least 1 character", not "a valid integer")."""
+    if isinstance(value, str):
+        return "str"
+    if isinstance(value, int) and not isinstance(value, bool):
+        return "int"
+    return None
+
+
 # Integer ids are bounded to int64: what the JSON encoder and the feature arrays hold.
-VehicleKey = (
-    Annotated[StrictInt, Field(ge=-(2**63), le=2**63 - 1)]
-    | Annotated[str, StringConstraints(min_length=1, max_length=64)]
-)
-SessionId = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9._:-]{1,128}$")]
+VehicleKey = Annotated[
+    Annotated[Annotated[StrictInt, Field(ge=-(2**63), le=2**63 - 1)], Tag("int")]
+    | Annotated[Annotated[str, StringConstraints(min_length=1, max_length=64)], Tag("str")],
+    Discriminator(
+        _id_kind,
+        custom_error_type="int_or_string",
+        custom_error_message="Input should be an integer or a string of 1 to 64 characters",
+    ),
+]
+
+
+def _addressable(session_id: str) -> str:
+    """Refuse the dot segments: clients resolve /v1/sessions/.. to /v1/, never the session."""
+    if session_id in (".", ".."):
+        raise ValueError(f"{session_id!r} cannot be addressed in a URL path (/v1/sessions/ID)")
+    return session_id
+
+
+SessionId = Annotated[
+    str,
+    StringConstraints(pattern=r"^[A-Za-z0-9._:-]{1,128}$"),
+    AfterValidator(_addressable),
+]
 
 _STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 
@@ -94,6 +135,18 @@ class PredictRequest(BaseModel):
     frame_id: Annotated[str, StringConstraints(min_length=1, max_length=64)] = "map"
     vehicles: list[Vehicle]
     targets: list[VehicleKey] | None = None
+
+    @field_validator("vehicles")
+    @classmethod
+    def _one_form_per_id(cls, vehicles: list[Vehicle]) -> list[Vehicle]:
+        """Refuse ids 1 and "1" in one snapshot: clients that write ids as text mean one
+        vehicle, and two tracks with one printed id cannot be told apart in the answer."""
+        seen: dict[str, int | str] = {}
+        for v in vehicles:
+            other = seen.setdefault(str(v.id), v.id)
+            if type(other) is not type(v.id):
+                raise ValueError(f"ids {other!r} and {v.id!r} are one vehicle; send one form")
+        return vehicles
 
 
 class PathPoint(BaseModel):

@@ -3,7 +3,8 @@
 A bad message gets ``{"error": {...}, "status": N}`` (the HTTP status it would have had)
 and the connection stays open; the session lives in the store, so it survives a
 reconnect. Text and binary frames both carry UTF-8 JSON. A ``session_id`` that POST would
-refuse gets the same error in-band, then the socket is closed (1008: policy violation).
+refuse gets the same error in-band, then the socket is closed (1008: policy violation);
+so does an ``X-Session-Id`` header that is not the query's ``session_id`` (400).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Any
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
 
+from service.api.deps import check_session_header
 from service.api.errors import error_body, validation_body
 from service.api.json import dumps
 from service.api.schemas import PredictRequest, SessionId
@@ -37,6 +39,14 @@ async def stream(websocket: WebSocket, session_id: str = Query(...)) -> None:
         body = error_body("invalid_input", "session_id", str(exc.errors()[0]["msg"]))
         await websocket.send_text(_refusal(predictor, body, 422))
         await websocket.close(POLICY_VIOLATION, "invalid session_id")
+        return
+    try:
+        header = websocket.headers.get("x-session-id")
+        check_session_header(header, session_id, "the query's session_id")
+    except InputError as exc:  # the load balancer would route by the header
+        body = error_body(exc.kind, exc.field, exc.message)
+        await websocket.send_text(_refusal(predictor, body, exc.status))
+        await websocket.close(POLICY_VIOLATION, "X-Session-Id is not session_id")
         return
     limit = websocket.app.state.settings.max_body_bytes
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 
@@ -17,6 +18,10 @@ class SessionStore:
     ``_last_used`` is kept in order of use (a touched session moves to the end; the clock
     is monotonic), so expiry and eviction read from its front instead of scanning every
     session on every request.
+
+    Every method holds ``lock`` (reentrant): the routes that run in the thread pool (session
+    GET/DELETE, /metrics) use the store while the event loop does; they hold it too while
+    they read a session's contents.
     """
 
     def __init__(
@@ -33,53 +38,62 @@ class SessionStore:
         self._sessions: dict[str, Session] = {}
         self._last_used: dict[str, float] = {}
         self.evicted = 0
+        self.lock = threading.RLock()
 
     def __len__(self) -> int:
-        return len(self._sessions)
+        with self.lock:
+            return len(self._sessions)
 
     def get(self, session_id: str) -> Session:
         """The live session ``session_id``; UnknownSessionError (404) if there is none."""
-        self.expire()
-        session = self._sessions.get(session_id)
+        with self.lock:
+            self.expire()
+            session = self._sessions.get(session_id)
         if session is None:
             raise UnknownSessionError("session_id", f"no session {session_id!r}")
         return session
 
     def find(self, session_id: str) -> Session | None:
         """The live session or None."""
-        self.expire()
-        return self._sessions.get(session_id)
+        with self.lock:
+            self.expire()
+            return self._sessions.get(session_id)
 
     def put(self, session_id: str, session: Session) -> None:
         """Store a session built elsewhere (a resumed one) under ``session_id``."""
-        if session_id not in self._sessions and len(self._sessions) >= self.max_sessions:
-            self._evict_one()
-        self._sessions[session_id] = session
-        self.touch(session_id)
+        with self.lock:
+            if session_id not in self._sessions and len(self._sessions) >= self.max_sessions:
+                self._evict_one()
+            self._sessions[session_id] = session
+            self.touch(session_id)
 
     def touch(self, session_id: str) -> None:
         """Mark the session as used now."""
-        if session_id in self._sessions:
-            self._last_used.pop(session_id, None)
-            self._last_used[session_id] = self.clock()
+        with self.lock:
+            if session_id in self._sessions:
+                self._last_used.pop(session_id, None)
+                self._last_used[session_id] = self.clock()
 
     def delete(self, session_id: str) -> None:
         """Remove a session; UnknownSessionError (404) if there is none."""
-        self.get(session_id)
-        self._drop(session_id)
+        with self.lock:
+            self.get(session_id)
+            self._drop(session_id)
 
     def expire(self) -> None:
         """Drop sessions unused for longer than the TTL."""
-        now = self.clock()
-        while self._last_used:
-            sid, last = next(iter(self._last_used.items()))
-            if now - last <= self.ttl_s:
-                return
-            self._drop(sid)
+        with self.lock:
+            now = self.clock()
+            while self._last_used:
+                sid, last = next(iter(self._last_used.items()))
+                if now - last <= self.ttl_s:
+                    return
+                self._drop(sid)
 
     def tracked_vehicles(self) -> int:
         """Vehicles tracked over all sessions."""
-        return sum(len(s.tracks) for s in self._sessions.values())
+        with self.lock:
+            return sum(len(s.tracks) for s in self._sessions.values())
 
     def _evict_one(self) -> None:
         now = self.clock()
