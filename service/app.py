@@ -15,10 +15,13 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 from starlette.middleware.gzip import GZipMiddleware
 
+from citf_core.batch import Batch
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
 from citf_core.runtime import limit_blas_threads
+from citf_core.sampling import SamplerConfig
+from citf_core.scene import SceneBatch
 from service.api import routes, stream
 from service.api.errors import error_body, on_http_error, on_input_error, on_validation_error
 from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
@@ -86,8 +89,8 @@ def build_predictor(
 ) -> Predictor:
     """Sessions, store and worker configured from the settings and the model's manifest."""
     m = model.manifest
-    config = SessionConfig(  # the model's own training windows
-        model.sampler, model.features, settings.max_gap_s, settings.max_vehicles
+    config = SessionConfig(  # the model's own training windows (or scenes)
+        model.sampler, model.features, settings.max_gap_s, settings.max_vehicles, model.scene
     )
     store = SessionStore(
         settings.max_sessions,
@@ -119,20 +122,46 @@ async def warm_up(predictor: Predictor, passes: int = 4) -> None:
     """A few forward passes of batches of the served shape, split and unsplit (the first
     calls compile, allocate, and let TorchScript's profiling executor specialise)."""
     sampler = predictor.config.sampler
-    h, n = sampler.history_steps, sampler.max_neighbors + 1
-    from citf_core.batch import Batch
-
     for b in (1, 16) * passes:
-        batch = Batch(
-            kinematics=torch.zeros(b, n, h, 6),
-            safety=torch.zeros(b, n, h, 5),
-            behaviour=torch.zeros(b, n, h, 18),
-            agent_mask=torch.from_numpy(np.eye(1, n, dtype=bool).repeat(b, 0)),
-            history_mask=torch.ones(b, n, h, dtype=torch.bool),
-            origin_xy_m=torch.zeros(b, 2),
-            heading_rad=torch.zeros(b),
-        )
-        await predictor.worker.submit(batch)
+        if predictor.config.scene:
+            await predictor.worker.submit(_still_scene(b, sampler.history_steps, sampler))
+        else:
+            await predictor.worker.submit(_still_windows(b, sampler))
+
+
+def _still_windows(b: int, sampler: SamplerConfig) -> Batch:
+    """B targets alone in their windows, standing at the origin."""
+    h, n = sampler.history_steps, sampler.max_neighbors + 1
+    return Batch(
+        kinematics=torch.zeros(b, n, h, 6),
+        safety=torch.zeros(b, n, h, 5),
+        behaviour=torch.zeros(b, n, h, 18),
+        agent_mask=torch.from_numpy(np.eye(1, n, dtype=bool).repeat(b, 0)),
+        history_mask=torch.ones(b, n, h, dtype=torch.bool),
+        origin_xy_m=torch.zeros(b, 2),
+        heading_rad=torch.zeros(b),
+    )
+
+
+def _still_scene(v: int, h: int, sampler: SamplerConfig) -> SceneBatch:
+    """A scene of V vehicles 10 m apart in a row, every one a target."""
+    kinematics = torch.zeros(v, h, 6)
+    kinematics[:, :, 0] = 10.0 * torch.arange(v, dtype=torch.float32)[:, None]
+    rows = torch.arange(v)
+    neighbors = torch.full((v, sampler.max_neighbors), -1, dtype=torch.long)
+    for j in range(1, min(sampler.max_neighbors, v - 1) + 1):
+        neighbors[:, j - 1] = (rows + j) % v  # the next vehicles down the row
+    return SceneBatch(
+        kinematics=kinematics,
+        safety=torch.zeros(v, h, 5),
+        behaviour=torch.zeros(v, h, 18),
+        history_mask=torch.ones(v, h, dtype=torch.bool),
+        vehicle_heading_rad=torch.zeros(v),
+        neighbors=neighbors,
+        targets=rows,
+        origin_xy_m=torch.zeros(v, 2),
+        heading_rad=torch.zeros(v),
+    )
 
 
 async def _on_queue_full(request: Request, exc: Exception) -> JSONResponse:

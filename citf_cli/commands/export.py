@@ -1,7 +1,7 @@
 """``citf export``: a training checkpoint (or an untrained model) -> TorchScript + manifest.
 
     citf export CHECKPOINT --out models/NAME
-    citf export --untrained [--kind citf|lstm|cv|ca] [--ablation A..F] --out models/NAME
+    citf export --untrained [--kind citf|citf-scene|lstm|cv|ca] [--ablation A..F] --out models/NAME
 
 ``--untrained`` exports a freshly initialised model (seeded, identity normalisation): the
 service's tests need an exported model before any training exists. Its manifest says so
@@ -17,7 +17,7 @@ from typing import Any
 
 from citf_cli.errors import CliError, one_line
 
-KINDS = ("citf", "lstm", "cv", "ca")
+KINDS = ("citf", "citf-scene", "lstm", "cv", "ca")
 
 
 def register(subparsers: Any) -> None:
@@ -34,7 +34,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="output directory (models/NAME)")
     p.add_argument("--untrained", action="store_true", help="export a freshly initialised model")
     p.add_argument("--kind", default="citf", help=f"with --untrained: {', '.join(KINDS)}")
-    p.add_argument("--ablation", default="F", help="with --untrained --kind citf: paper Model A..F")
+    p.add_argument(
+        "--ablation", default="F", help="with --untrained --kind citf or citf-scene: Model A..F"
+    )
     p.add_argument("--seed", type=int, default=0, help="with --untrained: initialisation seed")
     p.add_argument("--force", action="store_true", help="overwrite an existing exported model")
     p.set_defaults(handler=run)
@@ -48,7 +50,11 @@ def _untrained(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     if args.kind not in KINDS:
         raise CliError(f"unknown --kind {args.kind!r}; choose from {', '.join(KINDS)}")
     try:
-        config = CITFConfig.ablation(args.ablation).to_dict() if args.kind == "citf" else None
+        config = (
+            CITFConfig.ablation(args.ablation).to_dict()
+            if args.kind in ("citf", "citf-scene")
+            else None
+        )
     except ValueError as exc:
         raise CliError(str(exc)) from exc
     try:

@@ -36,7 +36,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--config", type=Path, default=None, help="JSON with TrainConfig fields and model_config"
     )
-    p.add_argument("--model", default=None, help="citf (default) or lstm")
+    p.add_argument("--model", default=None, help="citf (default), citf-scene or lstm")
     p.add_argument("--ablation", default=None, help="CITF variant A..E of the paper, F = full")
     p.add_argument("--epochs", type=int, default=None)
     p.add_argument(

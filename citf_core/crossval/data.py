@@ -18,8 +18,7 @@ from citf_core.training.run import check_same_windows, concat, read_samples_mani
 
 def subset(samples: SampleTensors, index: np.ndarray) -> SampleTensors:
     """The windows ``index`` (int array) of ``samples``."""
-    idx = torch.from_numpy(np.asarray(index, dtype=np.int64))
-    return SampleTensors({k: v[idx] for k, v in samples.tensors.items()}, samples.recording[index])
+    return samples.select(torch.from_numpy(np.asarray(index, dtype=np.int64)))
 
 
 def read_manifests(folders: Iterable[Path]) -> dict[str, Any]:

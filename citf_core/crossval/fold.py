@@ -20,6 +20,7 @@ import torch
 from citf_core.crossval.data import DomainData, subset
 from citf_core.crossval.protocol import REAL, Protocol, Recipe, Stage
 from citf_core.evaluation.accumulate import STAT_COLUMNS, batch_target_stats
+from citf_core.model.inputs import wants_scene
 from citf_core.model.registry import build_model
 from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.training.config import TrainConfig
@@ -143,7 +144,11 @@ def _untrained(spec: str) -> torch.nn.Module:
 
 
 def _stats(model: torch.nn.Module, samples: SampleTensors, dt_s: float) -> np.ndarray:
-    batches = (samples.batch(slice(i, i + EVAL_BATCH)) for i in range(0, len(samples), EVAL_BATCH))
+    scene = wants_scene(model)
+    batches = (
+        samples.batch_for(slice(i, i + EVAL_BATCH), scene)
+        for i in range(0, len(samples), EVAL_BATCH)
+    )
     return batch_target_stats(model, batches, dt_s)
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,10 +19,12 @@ import torch
 from citf_core.batch import Batch
 from citf_core.evaluation.accumulate import evaluate_batches
 from citf_core.features import FeatureConfig
+from citf_core.model.inputs import wants_scene
 from citf_core.sampling import SamplerConfig
-from citf_core.sampling.missing import drop_and_refill
+from citf_core.sampling.missing import drop_and_refill, refill_frames
 from citf_core.sampling.shards import SampleTensors
 from citf_core.sampling.window import SampleArrays
+from citf_core.scene import SceneBatch
 
 PHYSICS = ("cv", "ca", "idm")
 
@@ -78,11 +80,39 @@ def dropped(batch: Batch, k: int, dt_s: float) -> Batch:
     )
 
 
-def batches(samples: SampleTensors, size: int, drop: int | None, dt_s: float) -> Iterator[Batch]:
-    """Fixed-size batches of a split, optionally with dropped history frames."""
+def dropped_scene(batch: SceneBatch, k: int, dt_s: float) -> SceneBatch:
+    """:func:`dropped` for a scene batch: every vehicle loses the same k frames."""
+    names = ("kinematics", "safety", "behaviour", "history_mask")
+    arrays = {n: getattr(batch, n).numpy() for n in names}
+    (kin, saf, beh), mask = refill_frames(
+        [arrays["kinematics"], arrays["safety"], arrays["behaviour"]],
+        arrays["history_mask"],
+        k,
+        dt_s,
+    )
+    as_float = [torch.from_numpy(a.astype(np.float32)) for a in (kin, saf, beh)]
+    return replace(
+        batch,
+        kinematics=as_float[0],
+        safety=as_float[1],
+        behaviour=as_float[2],
+        history_mask=torch.from_numpy(mask),
+    )
+
+
+def batches(
+    samples: SampleTensors, size: int, drop: int | None, dt_s: float, scene: bool = False
+) -> Iterator[Batch | SceneBatch]:
+    """Fixed-size batches of a split (scene batches for a scene-centric model),
+    optionally with dropped history frames."""
     for start in range(0, len(samples), size):
-        b = samples.batch(slice(start, start + size))
-        yield dropped(b, drop, dt_s) if drop else b
+        b = samples.batch_for(slice(start, start + size), scene)
+        if not drop:
+            yield b
+        elif isinstance(b, SceneBatch):
+            yield dropped_scene(b, drop, dt_s)
+        else:
+            yield dropped(b, drop, dt_s)
 
 
 def evaluate_model(
@@ -92,7 +122,8 @@ def evaluate_model(
     batch_size: int = 512,
 ) -> dict[str, Any]:
     """The metric dict of ``model`` on ``samples``."""
-    data = batches(samples, batch_size, drop_frames, model.sampler.dt_s)
+    scene = wants_scene(model.module)
+    data = batches(samples, batch_size, drop_frames, model.sampler.dt_s, scene)
     return evaluate_batches(model.module, data, model.sampler.dt_s)  # runs under no_grad
 
 

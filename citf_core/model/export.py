@@ -1,8 +1,10 @@
 """TorchScript export with a manifest, and the one loader that evaluation and the service use.
 
 Layout of an exported model directory ``models/NAME/``:
-    model.ts       ``torch.jit.script`` of the model: forward(kinematics, safety, behaviour,
-                   agent_mask, history_mask) on raw Batch tensors -> PredictionTensors
+    model.ts       ``torch.jit.script`` of the model: forward on the raw tensors of a Batch
+                   (kinematics, safety, behaviour, agent_mask, history_mask) or, for the
+                   scene-centric model, of a SceneBatch (``SCENE_INPUT_FIELDS``) ->
+                   PredictionTensors
     manifest.json  what the model expects and what it is (see :func:`build_manifest`)
 
 Everything is scripted (no tracing): every module, including the LSTMs and GRUs, compiles
@@ -21,9 +23,11 @@ from torch import nn
 
 from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
 from citf_core.features.config import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.model.inputs import WINDOW_INPUT_FIELDS, wants_scene
 from citf_core.model.params import count_parameters
 from citf_core.model.prediction import MODE_NAMES, SINGLE_MODE_NAMES
 from citf_core.model.registry import model_config, model_kind, model_normalization
+from citf_core.scene import SCENE_INPUT_FIELDS
 
 MANIFEST_FORMAT_VERSION = 1
 MODEL_FILE = "model.ts"
@@ -45,6 +49,9 @@ def build_manifest(
     return {
         "format_version": MANIFEST_FORMAT_VERSION,
         "model_kind": model_kind(model),
+        # what a caller builds for it, and the order of forward's arguments
+        "input_form": input_form(model),
+        "input_signature": list(input_signature(model)),
         "model_config": config.to_dict(),
         "parameter_count": count_parameters(model),
         "feature_schema_version": FEATURE_SCHEMA_VERSION,
@@ -67,6 +74,16 @@ def build_manifest(
         "metrics": metrics,
         "torch_version": torch.__version__,
     }
+
+
+def input_form(model: nn.Module) -> str:
+    """ "scene" for a model that reads a SceneBatch, else "windows" (a Batch)."""
+    return "scene" if wants_scene(model) else "windows"
+
+
+def input_signature(model: nn.Module) -> tuple[str, ...]:
+    """The tensors ``model.forward`` takes, in order."""
+    return SCENE_INPUT_FIELDS if wants_scene(model) else WINDOW_INPUT_FIELDS
 
 
 def sampler_config(config: Any, training_summary: dict[str, Any] | None) -> dict[str, Any]:

@@ -17,6 +17,15 @@ from citf_core.model.config import CITFConfig
 from citf_core.model.layers import RowLinear, key_bias, mlp
 
 
+def compress_time(x: Tensor, proj: Tensor, heads: int, head_dim: int) -> Tensor:
+    """(B, N, H, heads * head_dim) tokens and per-head (heads, k, H) projections ->
+    (B, heads, N * k, head_dim): the Linformer's U_i K W_i (or F_i V W_i) of every agent."""
+    b, n_agents, h, _ = x.shape
+    x = x.reshape(b, n_agents, h, heads, head_dim).permute(0, 3, 1, 2, 4)
+    low = torch.matmul(proj[None, :, None], x)  # (B, heads, N, k, head_dim)
+    return low.reshape(b, heads, -1, head_dim)
+
+
 class Leanformer(nn.Module):
     """tokens O (B, N, H, d_z), the target's L_q and L_k (B, H, d_z) or None, valid
     (B, N, H), agent_valid (B, N) -> O_bar (B, H, d_z).
@@ -47,10 +56,7 @@ class Leanformer(nn.Module):
 
     def _compress(self, x: Tensor, proj: Tensor) -> Tensor:
         """(B, N, H, d) -> (B, heads, N * k, head_dim): U_i K W_i or F_i V W_i per head."""
-        b, n_agents, h, _ = x.shape
-        x = x.reshape(b, n_agents, h, self.heads, self.head_dim).permute(0, 3, 1, 2, 4)
-        low = torch.matmul(proj[None, :, None], x)  # (B, heads, N, k, head_dim)
-        return low.reshape(b, self.heads, -1, self.head_dim)
+        return compress_time(x, proj, self.heads, self.head_dim)
 
     def forward(
         self,

@@ -27,8 +27,9 @@ from citf_core.model.export import (
     MANIFEST_FORMAT_VERSION,
     MODEL_FILE,
 )
-from citf_core.model.inputs import predict
+from citf_core.model.inputs import predict, wants_scene
 from citf_core.model.prediction import Prediction
+from citf_core.scene import SceneBatch
 
 if TYPE_CHECKING:
     from citf_core.sampling.config import SamplerConfig
@@ -77,21 +78,28 @@ class ExportedModel:
 
     def split_rows(self, parts: int, min_rows: int = 4) -> ExportedModel:
         """The same model running row chunks of each batch in ``parts`` parallel TorchScript
-        tasks (see :mod:`citf_core.model.parallel`); ``parts = 1`` returns self."""
-        if parts == 1:
+        tasks (see :mod:`citf_core.model.parallel`); ``parts = 1`` returns self, and so
+        does a scene-centric model, whose rows share the scene's vehicles."""
+        if parts == 1 or self.scene:
             return self
         from citf_core.model.parallel import row_split
 
         return replace(self, module=row_split(self.module, parts, min_rows))
 
-    def predict(self, batch: Batch) -> Prediction:
-        """Run the model on a Batch (inference mode: no gradients, no version counters;
-        ~5% faster than ``no_grad`` for a 32-target CITF, the same outputs)."""
-        if batch.kinematics.shape[2] != self.history_steps:
-            raise ValueError(
-                f"model expects {self.history_steps} history steps, got {batch.kinematics.shape[2]}"
-            )
-        with torch.inference_mode():
+    @property
+    def scene(self) -> bool:
+        """Whether the model reads a SceneBatch (else a Batch of windows)."""
+        return self.manifest.get("input_form", "windows") == "scene"
+
+    def predict(self, batch: Batch | SceneBatch) -> Prediction:
+        """Run the model on the input form it reads. Windows run in inference mode (no
+        gradients, no version counters: faster than ``no_grad``, the same outputs); a
+        scene under ``no_grad``, as TorchScript's optimised graph of its row gathers
+        cannot run in inference mode."""
+        steps = batch.kinematics.shape[-2]
+        if steps != self.history_steps:
+            raise ValueError(f"model expects {self.history_steps} history steps, got {steps}")
+        with torch.no_grad() if self.scene else torch.inference_mode():
             return predict(self.module, batch)
 
 
@@ -203,4 +211,19 @@ def load_exported(path: str | Path, feature_config: FeatureConfig | None = None)
     except Exception as exc:  # torch raises RuntimeError and others for a corrupt archive
         raise ValueError(f"{model_file}: cannot load TorchScript model: {exc}") from exc
     module.eval()
+    _check_form(manifest, module, model_file)
     return ExportedModel(module=module, manifest=manifest, path=root)
+
+
+def _check_form(manifest: dict[str, Any], module: torch.nn.Module, model_file: Path) -> None:
+    """ValueError unless the model reads the input form its manifest names (a manifest
+    without ``input_form`` describes a model of windows)."""
+    named = manifest.get("input_form", "windows")
+    if named not in ("windows", "scene"):
+        raise ValueError(f"manifest input_form must be 'windows' or 'scene', got {named!r}")
+    actual = "scene" if wants_scene(module) else "windows"
+    if named != actual:
+        raise ValueError(
+            f"{model_file} reads {actual} but its manifest says input_form {named!r}: "
+            "export the model again"
+        )

@@ -173,6 +173,14 @@ class InputNormalizer(nn.Module):
         p_scale = scale[6:12] if relative else scale[12:]
         return pooled / torch.cat([scale[:6], p_scale])
 
+    def own_steps(self, s: Tensor) -> Tensor:
+        """(..., 6) raw first differences S_i -> divided by their RMS scales."""
+        return s / self.priority_scale[:6]
+
+    def pair(self, p: Tensor, relative: bool) -> Tensor:
+        """(..., 6) raw pair kinematics P_ij (relative, or absolute for Model C) -> scaled."""
+        return p / (self.priority_scale[6:12] if relative else self.priority_scale[12:])
+
     def stats(self) -> Normalization:
         """The statistics as the typed dataclass (for manifests and checkpoints)."""
         values = {

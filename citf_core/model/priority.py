@@ -36,11 +36,13 @@ def priority_inputs(kinematics: Tensor, valid: Tensor, relative: bool) -> Tensor
 
 
 class PriorityEncoder(nn.Module):
-    """(B, N, H, 12 or 18) pooled position vectors -> (B, N, H, C_enc) priority features."""
+    """(B, N, H, width) pooled position vectors -> (B, N, H, C_enc) priority features."""
 
-    def __init__(self, config: CITFConfig) -> None:
+    def __init__(self, config: CITFConfig, width: int | None = None) -> None:
+        """width: the LSTM's input channels, by default [h_bar ‖] S ‖ P (12 or 18)."""
         super().__init__()
-        width = (3 if config.agent_history else 2) * N_KINEMATICS  # [h_bar ‖] S ‖ P
+        if width is None:
+            width = (3 if config.agent_history else 2) * N_KINEMATICS
         self.lstm = nn.LSTM(width, config.lstm_dim, batch_first=True)
         d = config.encoder_dim
         self.attention = MultiHeadAttention(

@@ -21,27 +21,31 @@ from citf_core.model.config import (
 from citf_core.model.lstm_baseline import LSTMBaseline
 from citf_core.model.normalization import Normalization
 from citf_core.model.physics import ConstantAcceleration, ConstantVelocity, LaneFollowingIDM
+from citf_core.model.scene_citf import SceneCITF
 
 CONFIG_CLASSES: dict[str, type] = {
     "citf": CITFConfig,
+    "citf-scene": CITFConfig,
     "lstm": LSTMBaselineConfig,
     "cv": PhysicsConfig,
     "ca": PhysicsConfig,
     "idm": IDMConfig,
 }
-TRAINABLE_KINDS = ("citf", "lstm")
+TRAINABLE_KINDS = ("citf", "citf-scene", "lstm")
+CITF_KINDS = ("citf", "citf-scene")  # the paper's target-centric CITF and the scene-centric
 
 
 def build_model(
     kind: str, config: dict[str, Any] | None = None, normalization: Normalization | None = None
 ) -> nn.Module:
-    """A fresh model of ``kind`` ("citf", "lstm", "cv", "ca", "idm"); config None means
-    defaults."""
+    """A fresh model of ``kind`` (a key of CONFIG_CLASSES); config None means defaults."""
     if kind not in CONFIG_CLASSES:
         raise ValueError(f"unknown model kind {kind!r}; choose from {sorted(CONFIG_CLASSES)}")
     cfg = config_from_dict(CONFIG_CLASSES[kind], config or {})
     if kind == "citf":
         return CITF(cfg, normalization)
+    if kind == "citf-scene":
+        return SceneCITF(cfg, normalization)
     if kind == "lstm":
         return LSTMBaseline(cfg, normalization)
     if kind == "idm":
@@ -53,6 +57,7 @@ def model_kind(model: nn.Module) -> str:
     """The kind name of a model built by :func:`build_model`."""
     kinds = {
         CITF: "citf",
+        SceneCITF: "citf-scene",
         LSTMBaseline: "lstm",
         ConstantVelocity: "cv",
         ConstantAcceleration: "ca",

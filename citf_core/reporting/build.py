@@ -99,7 +99,7 @@ def _examples(
     spec: dict[str, Any], base: Path, figures: Path, page_dir: Path, staged: Path
 ) -> list[str]:
     from citf_core.evaluation.run import load_any_model
-    from citf_core.model.inputs import predict
+    from citf_core.model.inputs import predict, wants_scene
     from citf_core.sampling.shards import load_split
 
     model = load_any_model(str(base / spec["model"]))
@@ -116,9 +116,10 @@ def _examples(
     picks += list(rng.choice(len(samples), size=spec.get("count", 3) - len(picks), replace=False))
     lines = ["## Example scenes", "", spec.get("text", ""), ""]
     for k, i in enumerate(picks):
-        batch = samples.batch(slice(int(i), int(i) + 1))
+        batch = samples.batch(slice(int(i), int(i) + 1))  # the figure draws the window
+        model_input = samples.batch_for(slice(int(i), int(i) + 1), wants_scene(model.module))
         with torch.no_grad():
-            pred = predict(model.module, batch)
+            pred = predict(model.module, model_input)
         p: dict[str, Any] = {
             f: getattr(pred, f)[0].numpy() for f in ("mu_m", "sigma_m", "rho", "mode_prob")
         }

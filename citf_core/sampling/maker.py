@@ -19,12 +19,14 @@ from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.frame import rotation, to_target_frame
 from citf_core.sampling.maneuvers import lateral_label, longitudinal_label
 from citf_core.sampling.recording import GridRecording
+from citf_core.sampling.scene import SceneArrays, build_scene
 from citf_core.sampling.window import SampleArrays, SceneHistory, build_samples
 
 
 @dataclass(frozen=True)
 class SampleSet:
-    """B samples: model inputs, training targets and where each came from.
+    """B samples: model inputs (windows, and their scene), training targets and where
+    each came from.
 
     future_xy_m: (B, F, 2) target frame, zeros where unobserved; future_mask: (B, F).
     lateral, longitudinal: (B,) int64 maneuver indices. vehicle_id: (B,), t_s: (B,)
@@ -32,6 +34,7 @@ class SampleSet:
     """
 
     inputs: SampleArrays
+    scene: SceneArrays
     future_xy_m: np.ndarray
     future_mask: np.ndarray
     lateral: np.ndarray
@@ -120,6 +123,7 @@ def _samples_at(
     )
     targets = np.flatnonzero(full)
     inputs = build_samples(scene, targets, cfg)
+    scene_inputs = build_scene(scene, targets, cfg)
     tv = rows[targets]
     fut = slice(now + 1, now + 1 + f)
     rot = rotation(inputs.heading_rad)
@@ -130,6 +134,7 @@ def _samples_at(
     lat, lon = _labels(block, tv, now, inputs, cfg)
     return SampleSet(
         inputs=inputs,
+        scene=scene_inputs,
         future_xy_m=np.where(fut_mask[..., None], fut_xy, 0.0),
         future_mask=fut_mask,
         lateral=lat,

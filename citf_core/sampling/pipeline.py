@@ -16,9 +16,16 @@ from citf_core.data.mirror import is_mirrored, mirror_table, mirrored_name, orig
 from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.maker import SampleSet, make_samples
-from citf_core.sampling.missing import drop_and_refill
+from citf_core.sampling.missing import drop_and_refill, drop_and_refill_scene
 from citf_core.sampling.recording import GridRecording, grid_recording_of_table
-from citf_core.sampling.shards import SPLITS, ShardWriter, keep_fraction, sample_arrays, split_of
+from citf_core.sampling.shards import (
+    SPLITS,
+    ShardWriter,
+    keep_fraction,
+    sample_arrays,
+    split_of,
+    targets_only,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -185,8 +192,10 @@ def _route(
     dt_s: float,
 ) -> None:
     if drop_frames:
-        samples = SampleSet(
-            **{**samples.__dict__, "inputs": drop_and_refill(samples.inputs, drop_frames, dt_s)}
+        samples = replace(
+            samples,
+            inputs=drop_and_refill(samples.inputs, drop_frames, dt_s),
+            scene=drop_and_refill_scene(samples.scene, drop_frames, dt_s),
         )
     arrays = sample_arrays(samples)
     splits = np.array([rule.split(samples.recording, int(v)) for v in samples.vehicle_id])
@@ -203,7 +212,7 @@ def _route(
     for split in SPLITS:
         sel = splits == split
         if sel.any():
-            writers[split].add({k: v[sel] for k, v in arrays.items()})
+            writers[split].add(targets_only(arrays, sel))
             counts.add(split, samples.lateral[sel], samples.longitudinal[sel], mirrored)
 
 

@@ -8,6 +8,8 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from citf_core.model.registry import TRAINABLE_KINDS
+
 # field annotations are strings under `from __future__ import annotations`
 _TYPES: dict[Any, type] = {"str": str, "int": int, "float": float}
 
@@ -24,7 +26,7 @@ class TrainConfig:
     normalization_samples: training samples used to fit the input statistics.
     """
 
-    model: str = "citf"
+    model: str = "citf"  # one of TRAINABLE_KINDS
     ablation: str = "F"
     epochs: int = 30
     batch_size: int = 64
@@ -47,8 +49,10 @@ class TrainConfig:
             ok = isinstance(value, kinds) and not isinstance(value, bool)
             if not ok or (want is float and math.isnan(value)):
                 raise ValueError(f"{f.name} must be {want.__name__}, got {value!r}")
-        if self.model not in ("citf", "lstm"):
-            raise ValueError(f"model must be 'citf' or 'lstm', got {self.model!r}")
+        if self.model not in TRAINABLE_KINDS:
+            raise ValueError(
+                f"model must be one of {', '.join(TRAINABLE_KINDS)}, got {self.model!r}"
+            )
         for name in (
             "epochs",
             "batch_size",

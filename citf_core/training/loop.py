@@ -18,9 +18,10 @@ from citf_core.evaluation import evaluate_batches
 from citf_core.features.config import FeatureConfig
 from citf_core.model.checkpoint import save_checkpoint
 from citf_core.model.config import CITFConfig
-from citf_core.model.inputs import predict, step_validity
+from citf_core.model.inputs import predict, step_validity, wants_scene
 from citf_core.model.normalization import fit_normalization
-from citf_core.model.registry import build_model
+from citf_core.model.registry import CITF_KINDS, build_model
+from citf_core.model.scene_normalization import fit_scene_normalization
 from citf_core.sampling.shards import SampleTensors
 from citf_core.training.config import TrainConfig
 from citf_core.training.distributed import World, all_mean, shard
@@ -41,12 +42,15 @@ def new_model(
     ttc_max_s: the samples' feature configuration (the ttc transform divides by it)."""
     g = torch.Generator().manual_seed(cfg.seed)
     idx = torch.randperm(len(train), generator=g)[: cfg.normalization_samples]
-    b = train.batch(idx)
-    valid = step_validity(b.agent_mask, b.history_mask)
     config = dict(model_config)
-    if cfg.model == "citf":
+    if cfg.model in CITF_KINDS:
         config = CITFConfig.ablation(cfg.ablation, **config).to_dict()
-    stats = fit_normalization(b.kinematics, b.safety, b.behaviour, valid, ttc_max_s=ttc_max_s)
+    if cfg.model == "citf-scene":
+        stats = fit_scene_normalization(train.scene_batch(torch.sort(idx).values), ttc_max_s)
+    else:
+        b = train.batch(idx)
+        valid = step_validity(b.agent_mask, b.history_mask)
+        stats = fit_normalization(b.kinematics, b.safety, b.behaviour, valid, ttc_max_s=ttc_max_s)
     torch.manual_seed(cfg.seed)
     return build_model(cfg.model, config, stats)
 
@@ -71,6 +75,7 @@ class Trainer:
         self.epoch, self.step, self.best = 0, 0, float("inf")
         self.sched: torch.optim.lr_scheduler.CosineAnnealingWarmRestarts | None = None
         self.elapsed_s = 0.0
+        self.scene = wants_scene(model)  # batches of whole scenes, not of windows
 
     def resume(self) -> bool:
         """Continue from out_dir/state.pt if it exists; returns whether it did."""
@@ -128,7 +133,8 @@ class Trainer:
     def _epoch(self, train: SampleTensors, steps: int, start: float) -> float:
         self.model.train()
         g = torch.Generator().manual_seed(self.cfg.seed * 1000 + self.epoch)
-        order = shard(torch.randperm(len(train), generator=g), self.world)
+        perm = train.scene_order(g) if self.scene else torch.randperm(len(train), generator=g)
+        order = shard(perm, self.world)
         mse_only = self.epoch < self.cfg.mse_pretrain_epochs
         total, count = 0.0, 0
         # In a log file (no TTY) a bar line every 30 s is enough.
@@ -142,7 +148,7 @@ class Trainer:
         )
         for i in bar:
             idx = order[i * self.cfg.batch_size : (i + 1) * self.cfg.batch_size]
-            batch = train.batch(idx).to(self.world.device)
+            batch = train.batch_for(idx, self.scene).to(self.world.device)
             loss, _ = self.loss(predict(self.ddp, batch), batch, mse_only=mse_only)
             self.opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -161,7 +167,8 @@ class Trainer:
     def _validate(self, val: SampleTensors) -> dict[str, Any]:
         size = self.cfg.eval_batch_size
         batches = (
-            val.batch(slice(i, i + size)).to(self.world.device) for i in range(0, len(val), size)
+            val.batch_for(slice(i, i + size), self.scene).to(self.world.device)
+            for i in range(0, len(val), size)
         )
         return evaluate_batches(self.model, batches)
 

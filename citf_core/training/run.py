@@ -67,12 +67,7 @@ def _clear_run(out_dir: Path, replace: bool) -> None:
 
 def concat(parts: list[SampleTensors]) -> SampleTensors:
     """One SampleTensors of several (same fields)."""
-    if len(parts) == 1:
-        return parts[0]
-    import numpy as np
-
-    tensors = {k: torch.cat([p.tensors[k] for p in parts]) for k in parts[0].tensors}
-    return SampleTensors(tensors, np.concatenate([p.recording for p in parts]))
+    return SampleTensors.concat(parts)
 
 
 def load_splits(dirs: list[Path], split: str) -> SampleTensors:

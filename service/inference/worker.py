@@ -22,6 +22,7 @@ import torch
 from citf_core.batch import INPUT_FIELDS, Batch
 from citf_core.model import ExportedModel
 from citf_core.runtime import flush_subnormals
+from citf_core.scene import SceneBatch, concat_scenes
 
 PREDICTION_FIELDS = ("mu_m", "sigma_m", "rho", "mode_prob", "lateral_prob", "longitudinal_prob")
 
@@ -42,7 +43,7 @@ class InferenceResult:
 
 @dataclass
 class _Job:
-    batch: Batch
+    batch: Batch | SceneBatch
     loop: asyncio.AbstractEventLoop
     future: asyncio.Future[InferenceResult]
     enqueued_s: float = field(default_factory=time.perf_counter)
@@ -95,8 +96,9 @@ class InferenceWorker:
             self._queue.put(None)
             self._thread.join(timeout=10)
 
-    async def submit(self, batch: Batch) -> InferenceResult:
-        """Queue a batch and wait for its rows; QueueFullError when the queue is full."""
+    async def submit(self, batch: Batch | SceneBatch) -> InferenceResult:
+        """Queue a batch (of the model's input form) and wait for its rows, one per
+        target; QueueFullError when the queue is full."""
         loop = asyncio.get_running_loop()
         job = _Job(batch, loop, loop.create_future())
         try:
@@ -161,9 +163,16 @@ class InferenceWorker:
                 job.loop.call_soon_threadsafe(_set_result, job.future, result)
 
 
-def _concat(batches: list[Batch]) -> Batch:
+def _concat(batches: list[Batch | SceneBatch]) -> Batch | SceneBatch:
+    """One forward pass's input: windows stacked, or scenes side by side (block-diagonal
+    neighbour tables)."""
     if len(batches) == 1:
         return batches[0]
+    scenes = [b for b in batches if isinstance(b, SceneBatch)]
+    if scenes:
+        if len(scenes) != len(batches):
+            raise ValueError("a micro-batch mixes scenes and windows")
+        return concat_scenes(scenes)
     return Batch(**{n: torch.cat([getattr(b, n) for b in batches]) for n in INPUT_FIELDS})
 
 

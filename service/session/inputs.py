@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from citf_core.sampling.scene import SceneArrays, build_scene
 from citf_core.sampling.window import SampleArrays, SceneHistory, build_samples
 from service.session.observation import Snapshot, VehicleId, id_order_key
 from service.session.session import Session
@@ -17,15 +18,16 @@ from service.session.validate import validate_targets
 class TargetInputs:
     """B targets ready for the model, and the vehicles that are not ready yet.
 
-    ids: the B target ids, rows of ``inputs``. interpolated: (B,) bool, some step of the
-    target's history was filled across a gap. tick: the grid index the inputs describe
-    (None before the first tick). offset_s: snapshot time minus the tick's time, >= 0.
+    ids: the B target ids, the targets of ``inputs`` (windows, or one scene) in order.
+    interpolated: (B,) bool, some step of the target's history was filled across a gap.
+    tick: the grid index the inputs describe (None before the first tick).
+    offset_s: snapshot time minus the tick's time, >= 0.
     origin_xy_m (B, 2), heading_rad (B,): each target frame's world pose (the paths'
     way back to the world), kept when the arrays themselves are dropped (``frames_only``).
     """
 
     ids: list[VehicleId]
-    inputs: SampleArrays | None
+    inputs: SampleArrays | SceneArrays | None
     interpolated: np.ndarray
     pending: list[VehicleId]
     tick: int | None
@@ -81,7 +83,8 @@ def target_inputs(
     if not ready:
         return _none_ready(pending, k, offset)
     rows = np.array([row_of[vid] for vid in ready], dtype=np.int64)
-    x = build_samples(scene, rows, session.config.sampler)
+    build = build_scene if session.config.scene else build_samples
+    x = build(scene, rows, session.config.sampler)
     return TargetInputs(ready, x, interp[rows], pending, k, offset, x.origin_xy_m, x.heading_rad)
 
 

@@ -92,6 +92,7 @@ class SessionConfig:
     features: FeatureConfig
     max_gap_s: float = 1.0
     max_vehicles: int = 200
+    scene: bool = False  # the model reads a scene (build_scene), not windows (build_samples)
 
     @property
     def drop_after_s(self) -> float:

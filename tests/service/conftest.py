@@ -24,6 +24,25 @@ def model_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def scene_model_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("models") / "citf-scene-untrained"
+    assert main(["export", "--untrained", "--kind", "citf-scene", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def scene_model(scene_model_dir: Path) -> ExportedModel:
+    torch.set_num_threads(1)
+    return load_exported(scene_model_dir)
+
+
+@pytest.fixture
+def scene_client(scene_model_dir: Path, scene_model: ExportedModel) -> Iterator[TestClient]:
+    with make_client(scene_model_dir, scene_model) as c:
+        yield c
+
+
+@pytest.fixture(scope="session")
 def model(model_dir: Path) -> ExportedModel:
     torch.set_num_threads(1)  # shared 2-core machine
     return load_exported(model_dir)

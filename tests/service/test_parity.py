@@ -1,5 +1,6 @@
 """Train/serve parity on a real US-101 scene: the service, fed frame by frame, predicts
-what the offline pipeline (grid recording + sample maker + the same model) predicts."""
+what the offline pipeline (grid recording + sample maker + the same model) predicts, for
+the target-centric model (windows) and the scene-centric one (scenes)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ def offline(df, model: ExportedModel) -> dict[tuple[int, int], np.ndarray]:
     )  # fmt: skip
     out = {}
     for s in make_samples(rec, sampler, FeatureConfig(), stride=1):
-        pred = model.predict(s.inputs.to_batch())
+        pred = model.predict(s.scene.to_batch() if model.scene else s.inputs.to_batch())
         mu = pred.mu_m.numpy().astype(np.float64)
         b, m, f, _ = mu.shape
         world = to_world_frame(mu.reshape(b, m * f, 2), s.inputs.origin_xy_m, s.inputs.heading_rad)
@@ -39,9 +40,14 @@ def offline(df, model: ExportedModel) -> dict[tuple[int, int], np.ndarray]:
     return out
 
 
+@pytest.mark.parametrize("form", ["windows", "scene"])
 def test_replayed_scene_matches_the_offline_pipeline(
-    client: TestClient, model: ExportedModel
+    form: str, request: pytest.FixtureRequest
 ) -> None:
+    prefix = "scene_" if form == "scene" else ""
+    client: TestClient = request.getfixturevalue(prefix + "client")
+    model: ExportedModel = request.getfixturevalue(prefix + "model")
+    assert model.scene == (form == "scene")
     if not SCENE.is_file():
         pytest.skip(f"real US-101 scene not found at {SCENE} (shared data absent)")
     from citf_core.data.sources.commonroad import CommonRoadSource

@@ -59,7 +59,9 @@ def _samples(name: str, df: pd.DataFrame) -> SampleSet:
         f: np.concatenate([getattr(s.inputs, f) for s in sets])
         for f in sets[0].inputs.__dataclass_fields__
     }
-    return SampleSet(inputs=type(sets[0].inputs)(**inputs), recording=name, **fields)
+    # the windows of all frames together; the scene of the first frame only (not compared)
+    inputs_of_all = type(sets[0].inputs)(**inputs)
+    return SampleSet(inputs=inputs_of_all, scene=sets[0].scene, recording=name, **fields)
 
 
 def test_mirrored_windows_are_the_mirror_of_the_original() -> None:
