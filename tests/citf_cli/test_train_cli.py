@@ -50,10 +50,26 @@ def test_train_then_fine_tune_then_evaluate(samples_dir: Path, tmp_path: Path) -
     assert result["samples"] > 0 and set(result["rmse_m"]) == {"1", "2", "3", "4", "5"}
 
 
+def test_the_scene_model_trains_exports_and_evaluates(samples_dir: Path, tmp_path: Path) -> None:
+    run, exported, out = tmp_path / "run", tmp_path / "model", tmp_path / "eval.json"
+    config = _config(tmp_path)
+    args = ["train", "--data", str(samples_dir), "--threads", "1", "--epochs", "2"]
+    assert main([*args, "--model", "citf-scene", "--config", str(config), "--out", str(run)]) == 0
+    rows = (run / "metrics.csv").read_text().splitlines()[1:]
+    assert len(rows) == 2 and all("nan" not in r for r in rows)
+    assert main(["export", str(run / "best.pt"), "--out", str(exported)]) == 0
+    manifest = json.loads((exported / "manifest.json").read_text())
+    assert manifest["model_kind"] == "citf-scene" and manifest["input_form"] == "scene"
+    for model in (exported, run / "best.pt"):
+        evaluate = ["evaluate", "--model", str(model), "--data", str(samples_dir)]
+        assert main([*evaluate, "--json", str(out)]) == 0
+        assert json.loads(out.read_text())["samples"] > 0
+
+
 @pytest.mark.parametrize(
     "extra,message",
     [
-        (["--model", "transformer"], "model must be 'citf' or 'lstm'"),
+        (["--model", "transformer"], "model must be one of citf, citf-scene, lstm"),
         (["--resume"], "no"),
         (["--init", "missing.pt"], "checkpoint not found"),
     ],

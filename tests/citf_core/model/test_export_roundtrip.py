@@ -247,3 +247,20 @@ def test_checkpoint_from_before_an_input_switch_rebuilds_its_network(
     batch = make_batch(batch=2, agents=3)
     with torch.no_grad():
         assert _close(predict(model, batch), predict(loaded, batch), tol=1e-7)
+
+
+def test_the_loader_refuses_a_model_of_another_input_form(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    out = export_model(build_model("citf-scene").eval(), tmp_path / "scene")
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["input_form"] == "scene"
+    assert manifest["input_signature"][-2:] == ["neighbors", "targets"]
+    assert load_exported(out).scene
+    manifest["input_form"] = "windows"
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match="reads scene but its manifest says input_form 'windows'"):
+        load_exported(out)
+    manifest["input_form"] = "graph"
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match="input_form must be 'windows' or 'scene'"):
+        load_exported(out)
