@@ -25,8 +25,16 @@ def register(sub: Any) -> None:
         ),
     )
     p.add_argument("--protocol", type=Path, required=True, help="protocol JSON (domains, folds)")
-    p.add_argument("--recipe", required=True, help="recipe JSON, or cv / ca / idm")
-    p.add_argument("--out", type=Path, required=True, help="run folder (cv.json is written there)")
+    p.add_argument("--recipe", help="recipe JSON, or cv / ca / idm")
+    p.add_argument("--out", type=Path, help="run folder (cv.json is written there)")
+    p.add_argument(
+        "--compare",
+        nargs=2,
+        type=Path,
+        metavar=("RUN_A", "RUN_B"),
+        help="instead of running: A's metrics over B's on the same windows, paired "
+        "intervals (two complete runs of this protocol); --out names a JSON file then",
+    )
     p.add_argument("--folds", type=int, default=None, help="k (default: the protocol's)")
     p.add_argument(
         "--run-folds", default=None, help="comma-separated test folds to run (screening)"
@@ -51,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
     from citf_core.crossval.report import markdown_summary
     from citf_core.runtime import limit_blas_threads
 
+    if args.compare is not None:
+        return _compare(args)
+    if args.recipe is None or args.out is None:
+        raise CliError("give --recipe and --out (or --compare RUN_A RUN_B)")
     if args.jobs < 1 or args.threads < 1:
         raise CliError(f"--jobs and --threads must be at least 1, got {args.jobs}, {args.threads}")
     if not args.protocol.is_file():
@@ -67,4 +79,28 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(one_line(exc)) from exc
     print(markdown_summary(report))
     print(f"wrote {args.out / 'cv.json'}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    """``citf cv --compare A B``: the paired ratio report, printed and written to --out."""
+    from citf_core.crossval import Protocol
+    from citf_core.crossval.compare import compare_runs, markdown_comparison, write_comparison
+
+    if args.recipe is not None:
+        raise CliError("--compare reads two finished runs: give no --recipe")
+    if not args.protocol.is_file():
+        raise CliError(f"--protocol {args.protocol}: no such file")
+    for run in args.compare:
+        if not run.is_dir():
+            raise CliError(f"--compare {run}: no such run folder")
+    try:
+        protocol = Protocol.from_file(args.protocol, folds=args.folds)
+        report = compare_runs(protocol, *args.compare)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise CliError(one_line(exc)) from exc
+    print(markdown_comparison(report))
+    if args.out is not None:
+        write_comparison(report, args.out)
+        print(f"wrote {args.out}")
     return 0

@@ -91,3 +91,41 @@ def test_a_recipe_file_with_a_wrong_training_field_is_refused(
     )
     assert code == 2 and "epochs must be int" in capsys.readouterr().err
     assert not (tmp_path / "cv").exists()
+
+
+def test_compare_prints_and_writes_the_paired_ratios(
+    domains: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    protocol = str(_protocol_file(domains, tmp_path))
+    for kind in ("ca", "idm"):
+        assert (
+            main(["cv", "--protocol", protocol, "--recipe", kind, "--out", str(tmp_path / kind)])
+            == 0
+        )
+    capsys.readouterr()
+    out = tmp_path / "idm-over-ca.json"
+    args = ["cv", "--protocol", protocol, "--compare", str(tmp_path / "idm"), str(tmp_path / "ca")]
+    assert main([*args, "--out", str(out)]) == 0
+    assert "RMSE 1-5 s" in capsys.readouterr().out
+    assert set(json.loads(out.read_text())["domains"]) == {"highway", "urban"}
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--compare", "missing", "missing"], "no such run folder"),
+        (["--compare", ".", ".", "--recipe", "cv"], "give no --recipe"),
+        ([], "give --recipe and --out"),
+    ],
+)
+def test_bad_compare_options_are_one_line_errors(
+    domains: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    extra: list[str],
+    message: str,
+) -> None:
+    protocol = str(_protocol_file(domains, tmp_path))
+    assert main(["cv", "--protocol", protocol, *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1

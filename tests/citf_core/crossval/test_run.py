@@ -135,3 +135,23 @@ def test_the_bootstrap_unit_is_the_recording_group() -> None:
     groups, sums = by_group(names, stats, r"hw-(\d+)_")
     assert groups == ["2", "10"]
     np.testing.assert_array_equal(sums, [[10.0, 20.0], [101.0, 202.0]])
+
+
+def test_two_runs_compare_paired_on_the_same_windows(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    from citf_core.crossval.compare import compare_runs
+
+    protocol = _protocol(domains)
+    for kind in ("cv", "ca", "idm"):
+        run_cv(protocol, Recipe(kind, kind), tmp_path / kind)
+    same = compare_runs(protocol, tmp_path / "ca", tmp_path / "ca")
+    for d in same["domains"].values():
+        assert d["ratio_a_to_b"]["ade_m"] == {"value": 1.0, "ci": [1.0, 1.0]}
+    worse = compare_runs(protocol, tmp_path / "idm", tmp_path / "ca")["domains"]["highway"]
+    ade = worse["ratio_a_to_b"]["ade_m"]
+    assert ade["value"] > 1 and ade["ci"][0] <= ade["value"] <= ade["ci"][1]
+    partial = tmp_path / "partial"
+    run_cv(protocol, Recipe("cv", "cv"), partial, folds=[0])
+    with pytest.raises(ValueError, match="fold 1 has no result"):
+        compare_runs(protocol, partial, tmp_path / "ca")

@@ -1,0 +1,78 @@
+"""Two cross-validated runs compared on the same windows: a paired bootstrap ratio.
+
+Both runs must have scored the same recordings (same protocol, all its folds). Per domain,
+each draw takes recording groups with replacement and divides run A's metric by run B's
+on the drawn groups, so the interval measures the difference between the models, not the
+spread of the scenes they share.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from citf_core.crossval.fold import RESULT_FILE, fold_dir
+from citf_core.crossval.protocol import Protocol
+from citf_core.crossval.report import RATIO_KEYS, by_group
+from citf_core.evaluation.accumulate import STAT_COLUMNS
+from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
+from citf_core.reporting.cv_tables import interval_text
+
+
+def _scored(run: Path, protocol: Protocol, domain: str) -> tuple[np.ndarray, np.ndarray]:
+    """(recording names, per-recording model statistics) of every fold of ``run``."""
+    results = []
+    for f in range(protocol.folds):
+        path = fold_dir(run, f) / RESULT_FILE
+        if not path.is_file():
+            raise ValueError(f"{run}: fold {f} has no result; compare complete runs only")
+        results.append(np.load(path))
+    names = np.concatenate([r[f"{domain}/recordings"] for r in results])
+    return names, np.concatenate([r[f"{domain}/model"] for r in results])
+
+
+def compare_runs(protocol: Protocol, run_a: Path, run_b: Path) -> dict[str, Any]:
+    """Per domain: A's ratio to B for RMSE per horizon, ADE, FDE, minADE and minFDE, with
+    paired intervals, and both runs' points at each horizon (equal by construction)."""
+    domains: dict[str, Any] = {}
+    for d in protocol.domains:
+        names_a, stats_a = _scored(run_a, protocol, d.name)
+        names_b, stats_b = _scored(run_b, protocol, d.name)
+        order_a, order_b = np.argsort(names_a), np.argsort(names_b)
+        if not np.array_equal(names_a[order_a], names_b[order_b]):
+            raise ValueError(f"domain {d.name}: the two runs scored different recordings")
+        groups, a = by_group(names_a[order_a], stats_a[order_a], d.group_regex)
+        _, b = by_group(names_b[order_b], stats_b[order_b], d.group_regex)
+        same = [i for i, c in enumerate(STAT_COLUMNS) if c.startswith("seen_") or c == "targets"]
+        if not np.array_equal(a[:, same], b[:, same]):
+            raise ValueError(f"domain {d.name}: the two runs scored different windows")
+        counts = draw_counts(len(groups), protocol.draws, protocol.seed)
+        report = bootstrap_report(a, counts, protocol.level, reference=b)
+        ratio = {k: v for k, v in report["ratio_to_reference"].items() if k in RATIO_KEYS}
+        domains[d.name] = {
+            "groups": len(groups),
+            "points_at_horizon": report["points_at_horizon"],
+            "ratio_a_to_b": ratio,
+        }
+    return {"a": str(run_a), "b": str(run_b), "level": protocol.level, "domains": domains}
+
+
+def markdown_comparison(report: dict[str, Any]) -> str:
+    """One block per domain: A / B at each horizon and for ADE, FDE."""
+    lines = [f"{report['a']} / {report['b']} (paired, {report['level']:.0%} intervals)"]
+    for name, d in report["domains"].items():
+        r = d["ratio_a_to_b"]
+        rmse = " / ".join(interval_text(r["rmse_m"][h], 3) for h in r["rmse_m"])
+        points = " / ".join(str(p) for p in d["points_at_horizon"].values())
+        lines.append(
+            f"{name}: {d['groups']} groups, points {points}\n  RMSE 1-5 s {rmse}\n"
+            f"  ADE {interval_text(r['ade_m'], 3)}, FDE {interval_text(r['fde_m'], 3)}"
+        )
+    return "\n".join(lines)
+
+
+def write_comparison(report: dict[str, Any], path: Path) -> None:
+    path.write_text(json.dumps(report, indent=2) + "\n")
