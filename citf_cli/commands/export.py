@@ -39,6 +39,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="with --untrained: initialisation seed")
     p.add_argument("--force", action="store_true", help="overwrite an existing exported model")
+    p.add_argument(
+        "--program", action="store_true", help="also write model.pt2 (torch.export), see docs"
+    )
     p.set_defaults(handler=run)
 
 
@@ -82,6 +85,15 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise CliError(str(exc)) from exc
         model, summary, metrics = ckpt.model, ckpt.training_summary, ckpt.metrics or None
-    out = export_model(model, args.out, training_summary=summary or None, metrics=metrics)
+    try:
+        out = export_model(
+            model,
+            args.out,
+            training_summary=summary or None,
+            metrics=metrics,
+            program=args.program,
+        )
+    except RuntimeError as exc:  # torch.export of a graph it cannot trace
+        raise CliError(f"torch.export failed: {one_line(exc)}") from exc
     print(f"exported {type(model).__name__} ({count_parameters(model):,} parameters) to {out}")
     return 0

@@ -112,12 +112,19 @@ def export_model(
     out_dir: str | Path,
     training_summary: dict[str, Any] | None = None,
     metrics: dict[str, Any] | None = None,
+    program: bool = False,
 ) -> Path:
-    """Write ``out_dir/model.ts`` and ``out_dir/manifest.json``; returns ``out_dir``."""
+    """Write ``out_dir/model.ts`` and ``out_dir/manifest.json`` (with ``program`` also
+    ``model.pt2``, see :mod:`citf_core.model.program`); returns ``out_dir``."""
+    from citf_core.model.program import PROGRAM_FILE, export_program
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     manifest = build_manifest(model, training_summary, metrics)
     script_model(model).save(str(out / MODEL_FILE))
+    if program:
+        export_program(model, out)
+        manifest["program_file"] = PROGRAM_FILE
     # manifest last: a directory with a manifest always has the model it describes
     (out / MANIFEST_FILE).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
     return out

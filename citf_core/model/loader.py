@@ -193,14 +193,25 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
         )
 
 
-def load_exported(path: str | Path, feature_config: FeatureConfig | None = None) -> ExportedModel:
-    """Load ``path/model.ts`` after checking ``path/manifest.json`` against the running code
-    (and against ``feature_config`` when given; see the module docstring)."""
+def load_exported(
+    path: str | Path, feature_config: FeatureConfig | None = None, runtime: str = "torchscript"
+) -> ExportedModel:
+    """Load ``path/model.ts`` (runtime "torchscript") or ``path/model.pt2`` ("export", see
+    :mod:`citf_core.model.program`) after checking ``path/manifest.json`` against the
+    running code (and against ``feature_config`` when given; see the module docstring)."""
+    if runtime not in ("torchscript", "export"):
+        raise ValueError(f"runtime must be 'torchscript' or 'export', got {runtime!r}")
     root = Path(path)
     if not root.is_dir():
         raise ValueError(f"exported model directory not found: {root}")
     manifest = read_manifest(root)
     check_compatible(manifest, feature_config)
+    if runtime == "export":
+        from citf_core.model.program import load_program
+
+        form = manifest.get("input_form", "windows")
+        program = load_program(root, form, int(manifest["history_steps"]))
+        return ExportedModel(module=program, manifest=manifest, path=root)  # type: ignore[arg-type]
     model_file = root / MODEL_FILE
     if not model_file.is_file():
         raise ValueError(f"{root}: no {MODEL_FILE}")

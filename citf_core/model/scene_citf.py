@@ -97,6 +97,22 @@ class SceneCITF(CITF):
             targets,
             self.history_steps,
         )
+        return self.predict_checked(
+            kinematics, safety, behaviour, history_mask, vehicle_heading_rad, neighbors, targets
+        )
+
+    def predict_checked(
+        self,
+        kinematics: Tensor,
+        safety: Tensor,
+        behaviour: Tensor,
+        history_mask: Tensor,
+        vehicle_heading_rad: Tensor,
+        neighbors: Tensor,
+        targets: Tensor,
+    ) -> PredictionTensors:
+        """``forward`` on inputs already checked by :func:`check_scene_inputs` (its
+        data-dependent checks cannot be part of a ``torch.export`` graph)."""
         valid = history_mask
         raw = zero_invalid(kinematics, valid)
         own = own_frame(raw, vehicle_heading_rad, valid)

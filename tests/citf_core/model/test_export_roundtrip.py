@@ -264,3 +264,32 @@ def test_the_loader_refuses_a_model_of_another_input_form(tmp_path: Path) -> Non
     (out / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(ValueError, match="input_form must be 'windows' or 'scene'"):
         load_exported(out)
+
+
+@pytest.mark.parametrize("kind", ["citf-scene", "citf"])
+def test_the_exported_program_predicts_what_torchscript_does(kind: str, tmp_path: Path) -> None:
+    from citf_core.sampling.scene import build_scene
+    from citf_core.sampling.window import build_samples
+    from tests.citf_core.model.test_scene_citf import TARGETS, highway
+
+    torch.manual_seed(0)
+    out = export_model(build_model(kind).eval(), tmp_path / kind, program=True)
+    assert json.loads((out / "manifest.json").read_text())["program_file"] == "model.pt2"
+    scripted, program = load_exported(out), load_exported(out, runtime="export")
+    build = build_scene if kind == "citf-scene" else build_samples
+    for targets in (TARGETS, TARGETS[:1]):  # the program's batch size is dynamic
+        batch = build(highway(), targets, SamplerConfig()).to_batch()
+        assert _close(scripted.predict(batch), program.predict(batch))
+    if kind == "citf-scene":
+        bad = build_scene(highway(), TARGETS, SamplerConfig()).to_batch()
+        bad.neighbors[0, 0] = bad.vehicles
+        with pytest.raises(ValueError, match="outside"):
+            program.predict(bad)
+
+
+def test_a_program_is_loaded_only_where_it_was_exported(tmp_path: Path) -> None:
+    out = export_model(build_model("cv"), tmp_path / "cv")
+    with pytest.raises(ValueError, match="no model.pt2"):
+        load_exported(out, runtime="export")
+    with pytest.raises(ValueError, match="runtime must be"):
+        load_exported(out, runtime="onnx")
