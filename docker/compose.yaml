@@ -1,6 +1,8 @@
 # Two citf replicas behind nginx (session-affine), Prometheus and Grafana.
-#   docker compose -f docker/compose.yaml up --build     (see docs/deploy.md)
-# Service: http://localhost:8080   Prometheus: http://localhost:9090   Grafana: http://localhost:3000
+#   GRAFANA_ADMIN_PASSWORD=... docker compose -f docker/compose.yaml up --build  (docs/deploy.md)
+# Service: http://HOST:8080 (nginx, the only port on every interface)
+# Prometheus: http://127.0.0.1:9090   Grafana: http://127.0.0.1:3000 (this host only)
+# Images are pinned by tag and index digest (the digest is what is pulled).
 name: citf
 
 x-citf: &citf
@@ -27,7 +29,7 @@ services:
       CITF_REPLICA_NAME: citf-2
 
   nginx:
-    image: nginx:1.27.3-alpine
+    image: nginx:1.27.3-alpine@sha256:814a8e88df978ade80e584cc5b333144b9372a8e3c98872d07137dbf3b44d0e4
     environment:
       NGINX_PORT: "8080"
     volumes:
@@ -40,7 +42,7 @@ services:
     restart: unless-stopped
 
   prometheus:
-    image: prom/prometheus:v2.55.1
+    image: prom/prometheus:v2.55.1@sha256:2659f4c2ebb718e7695cb9b25ffa7d6be64db013daba13e05c875451cf51b0d3
     command:
       - --config.file=/etc/prometheus/prometheus.yml
       - --storage.tsdb.path=/prometheus
@@ -48,20 +50,26 @@ services:
     volumes:
       - ./prometheus:/etc/prometheus:ro
       - prometheus-data:/prometheus
-    ports: ["9090:9090"]
+    # No authentication of its own: loopback only (an SSH tunnel or a reverse proxy with
+    # authentication to reach it from elsewhere).
+    ports: ["127.0.0.1:9090:9090"]
     restart: unless-stopped
 
   grafana:
-    image: grafana/grafana:11.4.0
+    image: grafana/grafana:11.4.0@sha256:d8ea37798ccc41061a62ab080f2676dda6bf7815558499f901bdb0f533a456fb
     environment:
-      GF_AUTH_ANONYMOUS_ENABLED: "true"
-      GF_AUTH_ANONYMOUS_ORG_ROLE: Viewer
+      # Logins only: no anonymous viewers, no sign-up. compose refuses to start without
+      # the admin password, taken from the environment (never from a file in git).
+      GF_AUTH_ANONYMOUS_ENABLED: "false"
+      GF_USERS_ALLOW_SIGN_UP: "false"
+      GF_SECURITY_ADMIN_USER: ${GRAFANA_ADMIN_USER:-admin}
+      GF_SECURITY_ADMIN_PASSWORD: ${GRAFANA_ADMIN_PASSWORD:?set GRAFANA_ADMIN_PASSWORD (docs/deploy.md)}
       GF_DASHBOARDS_DEFAULT_HOME_DASHBOARD_PATH: /var/lib/grafana/dashboards/citf.json
     volumes:
       - ./grafana/provisioning:/etc/grafana/provisioning:ro
       - ./grafana/dashboards:/var/lib/grafana/dashboards:ro
       - grafana-data:/var/lib/grafana
-    ports: ["3000:3000"]
+    ports: ["127.0.0.1:3000:3000"]
     depends_on: [prometheus]
     restart: unless-stopped
 

@@ -10,12 +10,18 @@ import asyncio
 import json
 import re
 import shutil
+import time
+from collections import Counter
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 import pytest
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import ClientConnection, connect
 
 from service.client import Recording, ReplayConfig, run_replay
 from service.client.replay import ReplayResult, RequestRecord, SessionPlan
@@ -149,6 +155,60 @@ def test_dashboard_names_only_exported_metrics(topology: Topology) -> None:
         r = httpx.get(f"{topology.prometheus_url}/api/v1/query",
                       params={"query": e.replace("$__rate_interval", "1m")}, timeout=5)  # fmt: skip
         assert r.json()["status"] == "success", (e, r.text)
+
+
+def test_nginx_refuses_header_lines_over_its_buffers(topology: Topology) -> None:
+    with httpx.Client(base_url=topology.lb_url, timeout=5) as c:
+        big = c.get("/v1/model", headers={"X-Big": "a" * 9000})  # one line over 8 KiB
+        assert big.status_code == 400 and "X-Replica" not in big.headers
+        long_line = c.get("/v1/model", params={"q": "a" * 9000})
+        assert long_line.status_code == 414 and "X-Replica" not in long_line.headers
+        assert c.get("/v1/model", headers={"X-Fine": "a" * 4000}).status_code == 200
+
+
+def test_nginx_rate_limits_a_burst_of_one_session_with_429(topology: Topology) -> None:
+    def post(_: int) -> httpx.Response:
+        # malformed JSON: the replica answers 422 at once, so the burst is nginx's to judge
+        return client.post("/v1/predict", content=b"{", headers=headers)
+
+    headers = {"X-Session-Id": "burst", "content-type": "application/json"}
+    with httpx.Client(base_url=topology.lb_url, timeout=10) as client:
+        with ThreadPoolExecutor(8) as pool:
+            answers = list(pool.map(post, range(400)))
+        statuses = Counter(r.status_code for r in answers)
+        assert statuses[429] > 0 and statuses[422] >= 50, statuses
+        assert set(statuses) <= {422, 429}, statuses
+        limited = next(r for r in answers if r.status_code == 429)
+        assert limited.json()["error"]["field"] == "request"
+        assert limited.headers["Retry-After"] == "1" and "X-Replica" not in limited.headers
+        time.sleep(1.5)  # the zones drain at their rate
+        assert post(0).status_code == 422
+
+
+def test_nginx_rate_limits_new_streams_and_keeps_open_ones(topology: Topology) -> None:
+    url = topology.lb_url.replace("http", "ws") + "/v1/stream?session_id=ws-burst"
+    opened: list[ClientConnection] = []
+    refused = 0
+    with ExitStack() as streams:
+        for _ in range(60):
+            try:
+                opened.append(streams.enter_context(connect(url, open_timeout=5)))
+            except InvalidStatus as exc:
+                assert exc.response.status_code == 429
+                refused += 1
+        assert refused > 0 and len(opened) >= 20
+        body = {"session_id": "ws-burst", "timestamp": 1.0, "vehicles": []}
+        opened[0].send(json.dumps(body))
+        assert "objects" in json.loads(opened[0].recv(timeout=5))
+    time.sleep(2.5)  # the zone drains at its rate
+
+
+def test_nginx_gzips_json_answers(topology: Topology) -> None:
+    r = httpx.get(f"{topology.lb_url}/v1/model", headers={"Accept-Encoding": "gzip"}, timeout=5)
+    assert r.status_code == 200 and r.headers["Content-Encoding"] == "gzip"
+    assert r.json()["manifest"]["history_steps"] == 16
+    plain = httpx.get(f"{topology.lb_url}/v1/model", headers={"Accept-Encoding": "identity"})
+    assert "Content-Encoding" not in plain.headers
 
 
 def test_a_dead_replica_loses_only_its_own_sessions_which_resume_on_the_survivor(
