@@ -64,6 +64,9 @@ class Predictor:
     async def predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
         """Advance the session (or a throwaway one) and predict the ready targets."""
         started = time.perf_counter()
+        modes = len(self.model.mode_names)
+        if request.max_paths is not None and request.max_paths > modes:
+            raise InputError("max_paths", f"the model predicts {modes} paths per object")
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
         wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
         session, restarted, before = self._advance(request, snapshot, session_id, wanted)
@@ -82,7 +85,9 @@ class Predictor:
                 self._take_back(session_id, session, before)
                 raise
         self.metrics.feature_seconds.observe(features_s)
-        objects = build_objects(inputs, result, restarted, self.model.mode_names, self.config)
+        objects = build_objects(
+            inputs, result, restarted, self.model.mode_names, self.config, request.max_paths
+        )
         self.metrics.predictions.inc(inputs.size)
         queue_s = result.queue_s if result else 0.0
         self.metrics.queue_seconds.observe(queue_s)

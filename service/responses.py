@@ -19,8 +19,11 @@ def build_objects(
     restarted: set[object],
     mode_names: tuple[str, ...],
     config: SessionConfig,
+    max_paths: int | None = None,
 ) -> list[dict[str, Any]]:
-    """One PredictedObject dict per target, paths in the world frame after the snapshot."""
+    """One PredictedObject dict per target, paths in the world frame after the snapshot:
+    every mode in mode order, or the ``max_paths`` most probable, most probable first
+    (only those are rendered)."""
     if result is None or not inputs.ids:
         return []
     a, dt = result.arrays, config.sampler.dt_s
@@ -29,10 +32,16 @@ def build_objects(
         inputs.offset_s, dt,
     )  # fmt: skip
     b, modes, steps = paths.rho.shape
+    if max_paths is None:
+        chosen = np.broadcast_to(np.arange(modes), (b, modes))
+    else:  # stable: equal probabilities keep the mode order
+        chosen = np.argsort(-a["mode_prob"], axis=1, kind="stable")[:, :max_paths]
+    k = chosen.shape[1]
     t = np.broadcast_to((np.arange(1, steps + 1) * dt)[None, None], paths.rho.shape)
     columns = [t, paths.xy_m[..., 0], paths.xy_m[..., 1], paths.sigma_x_m, paths.sigma_y_m]
     table = np.stack([*columns, paths.rho], -1)  # (B, M, F, 6)
-    rendered = render_paths(table.reshape(b * modes, steps, 6))
+    picked = np.take_along_axis(table, chosen[:, :, None, None], axis=1)  # (B, k, F, 6)
+    rendered = render_paths(np.ascontiguousarray(picked).reshape(b * k, steps, 6))
     mode_prob = a["mode_prob"].tolist()
     labels = [_mode_labels(name) for name in mode_names]
     objects = []
@@ -48,9 +57,9 @@ def build_objects(
                         "longitudinal": labels[m][1]
                         or _argmax(a["longitudinal_prob"][i], LONGITUDINAL_MANEUVERS),
                         "time_step": dt,
-                        "path": rendered[i * modes + m],
+                        "path": rendered[i * k + j],
                     }
-                    for m in range(modes)
+                    for j, m in enumerate(chosen[i].tolist())
                 ],
                 "flags": {
                     "interpolated": bool(inputs.interpolated[i]),

@@ -135,6 +135,13 @@ class PredictRequest(BaseModel):
     frame_id: Annotated[str, StringConstraints(min_length=1, max_length=64)] = "map"
     vehicles: list[Vehicle]
     targets: list[VehicleKey] | None = None
+    max_paths: int | None = Field(
+        default=None,
+        ge=1,
+        le=64,
+        description="only the k most probable paths of each object, most probable first "
+        "(default: every mode, in the model's mode order); at most the model's modes",
+    )
 
     @field_validator("vehicles")
     @classmethod

@@ -92,3 +92,25 @@ def test_timing_is_the_last_field_of_the_answer(client: TestClient) -> None:
     assert list(r.json())[-1] == "timing"
     tail = r.content[r.content.rindex(b'"timing":') + 9 : -1]
     assert orjson.loads(tail) == r.json()["timing"]
+
+
+def test_max_paths_keeps_the_most_probable_paths_first(client: TestClient) -> None:
+    answers = {}
+    for sid, extra in (("all", {}), ("top", {"max_paths": 3})):
+        bodies = stream_bodies(sid)
+        post_all(client, bodies[:-1])
+        answers[sid] = post_all(client, [{**bodies[-1], **extra}])[0]["objects"]
+    assert len(answers["top"]) == 5
+    for whole, few in zip(answers["all"], answers["top"], strict=True):
+        paths = sorted(whole["predicted_paths"], key=lambda p: -p["confidence"])[:3]
+        assert len(few["predicted_paths"]) == 3
+        assert [p["confidence"] for p in few["predicted_paths"]] == [p["confidence"] for p in paths]
+        assert [p["path"] for p in few["predicted_paths"]] == [p["path"] for p in paths]
+
+
+def test_max_paths_beyond_the_models_modes_is_refused(client: TestClient) -> None:
+    body = {**stream_bodies("m")[0], "max_paths": 10}
+    r = client.post("/v1/predict", json=body)
+    assert r.status_code == 422 and "max_paths" in r.text
+    assert client.post("/v1/predict", json={**body, "max_paths": 0}).status_code == 422
+    assert client.get("/v1/sessions/m").status_code == 404  # nothing was kept
