@@ -22,6 +22,7 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import torch
@@ -29,11 +30,13 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from model import matmul_peak_gflops  # the bench folder is not a package
 
+from citf_core.batch import Batch
 from citf_core.model import build_model, script_model
 from citf_core.model.flops import forward_flops
 from citf_core.model.inputs import predict
 from citf_core.runtime import flush_subnormals
 from citf_core.sampling.shards import SampleTensors, load_all_splits
+from citf_core.scene import SceneBatch
 
 
 def dense_frames(samples: SampleTensors, lo: int = 30, hi: int = 40) -> list[torch.Tensor]:
@@ -46,16 +49,16 @@ def dense_frames(samples: SampleTensors, lo: int = 30, hi: int = 40) -> list[tor
     return frames
 
 
-def _time(fns: dict[str, object], repeats: int) -> dict[str, float]:
+def _time(fns: Mapping[str, Callable[[], object]], repeats: int) -> dict[str, float]:
     """Median ms of each callable, one call of each per round."""
     for fn in fns.values():
         for _ in range(5):
-            fn()  # type: ignore[operator]
+            fn()
     times: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         for name, fn in fns.items():
             start = time.perf_counter()
-            fn()  # type: ignore[operator]
+            fn()
             times[name].append(1e3 * (time.perf_counter() - start))
     return {k: statistics.median(v) for k, v in times.items()}
 
@@ -67,6 +70,9 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, nargs="+", default=[1, 4, 16])
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument(
+        "--program", action="store_true", help="also TorchScript against torch.export"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     flush_subnormals()
@@ -99,8 +105,44 @@ def main() -> None:
               f"| {ms['paper'] / ms['scene']:.2f} | {b / ms['scene'] * 1e3:,.0f} "
               f"| {b / ms['paper'] * 1e3:,.0f} | {flops['scene'] / 1e6:.0f} "
               f"| {flops['paper'] / 1e6:.0f} |")  # fmt: skip
+    if args.program:
+        _programs(eager, samples, frames, args)
     if args.profile:
         _profile(scripted["scene"], samples.scene_batch(frames[0]))
+
+
+def _programs(
+    eager: dict[str, torch.nn.Module],
+    samples: SampleTensors,
+    frames: list[torch.Tensor],
+    args: argparse.Namespace,
+) -> None:
+    """Both models exported both ways, loaded as the service would, timed interleaved."""
+    import tempfile
+
+    from citf_core.model import export_model, load_exported
+
+    folder = Path(tempfile.mkdtemp())
+    loaded = {}
+    for kind, model in eager.items():
+        out = export_model(model, folder / kind, program=True)
+        for runtime in ("torchscript", "export"):
+            loaded[f"{kind} {runtime}"] = load_exported(out, runtime=runtime)
+    print("\n| frames | targets | " + " | ".join(f"{k} ms" for k in loaded) + " |")
+    print("|---:|---:|" + "---:|" * len(loaded))
+    for count in args.scenes:
+        index = torch.cat(frames[:count])
+        batches: dict[str, Batch | SceneBatch] = {
+            "scene": samples.scene_batch(index),
+            "paper": samples.batch(index),
+        }
+        fns = {
+            name: functools.partial(m.predict, batches[name.split()[0]])
+            for name, m in loaded.items()
+        }
+        ms = _time(fns, args.repeats)
+        cells = " | ".join(f"{ms[k]:.2f}" for k in loaded)
+        print(f"| {count} | {batches['scene'].size} | {cells} |")
 
 
 def _scene_args(b: object) -> list[torch.Tensor]:

@@ -77,14 +77,16 @@ class ExportedModel:
         return tuple(self.manifest["mode_names"])
 
     def split_rows(self, parts: int, min_rows: int = 4) -> ExportedModel:
-        """The same model running row chunks of each batch in ``parts`` parallel TorchScript
-        tasks (see :mod:`citf_core.model.parallel`); ``parts = 1`` returns self, and so
-        does a scene-centric model, whose rows share the scene's vehicles."""
-        if parts == 1 or self.scene:
+        """The same model running chunks of each batch's targets in ``parts`` parallel
+        TorchScript tasks (see :mod:`citf_core.model.parallel`: row chunks of windows, or
+        target chunks of a scene, each task encoding all its vehicles); ``parts = 1``
+        returns self."""
+        if parts == 1:
             return self
-        from citf_core.model.parallel import row_split
+        from citf_core.model.parallel import row_split, scene_split
 
-        return replace(self, module=row_split(self.module, parts, min_rows))
+        split = scene_split if self.scene else row_split
+        return replace(self, module=split(self.module, parts, min_rows))
 
     @property
     def scene(self) -> bool:

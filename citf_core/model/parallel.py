@@ -6,6 +6,9 @@ and on a busy machine a descheduled worker stalls every op). Splitting the *batc
 join per forward instead. Rows are independent in every model of this package (targets
 never attend to each other), so the result equals the unsplit forward up to float
 rounding. ``fork`` only runs in parallel inside TorchScript, hence the scripted wrapper.
+A scene-centric model's targets share the scene's vehicles: :class:`SceneSplit` divides
+the targets, and every task encodes all vehicles again (the per-target part is the
+larger one).
 """
 
 # No `from __future__ import annotations`: TorchScript reads the annotations below.
@@ -79,4 +82,67 @@ class RowSplit(nn.Module):
 def row_split(module: nn.Module, parts: int, min_rows: int = 4) -> torch.jit.ScriptModule:
     """The scripted RowSplit of a (scripted or scriptable) model."""
     scripted: torch.jit.ScriptModule = torch.jit.script(RowSplit(module, parts, min_rows))
+    return scripted
+
+
+class SceneSplit(nn.Module):
+    """A scene-centric model over chunks of its targets (at least ``min_rows`` each,
+    ``parts`` at most) in parallel fork tasks; each task encodes every vehicle, so only
+    the per-target work is divided. Returns the six outputs of PredictionTensors."""
+
+    def __init__(self, model: nn.Module, parts: int, min_rows: int = 4) -> None:
+        super().__init__()
+        if parts < 1 or min_rows < 1:
+            raise ValueError("parts and min_rows must be at least 1")
+        self.model = model
+        self.parts = parts
+        self.min_rows = min_rows
+        self.input_form = "scene"
+
+    def _run(
+        self,
+        kin: Tensor,
+        saf: Tensor,
+        beh: Tensor,
+        hist: Tensor,
+        heading: Tensor,
+        neighbors: Tensor,
+        targets: Tensor,
+    ) -> Outputs:
+        out = self.model(kin, saf, beh, hist, heading, neighbors, targets)
+        return out[0], out[1], out[2], out[3], out[4], out[5]
+
+    def forward(
+        self,
+        kinematics: Tensor,
+        safety: Tensor,
+        behaviour: Tensor,
+        history_mask: Tensor,
+        vehicle_heading_rad: Tensor,
+        neighbors: Tensor,
+        targets: Tensor,
+    ) -> Outputs:
+        b = targets.shape[0]
+        parts = min(self.parts, b // self.min_rows)
+        scene = (kinematics, safety, behaviour, history_mask, vehicle_heading_rad, neighbors)
+        if parts <= 1:
+            return self._run(*scene, targets)
+        chunk = (b + parts - 1) // parts
+        futures: list[torch.jit.Future[Outputs]] = []
+        for start in range(chunk, b, chunk):
+            futures.append(torch.jit.fork(self._run, *scene, targets[start : start + chunk]))
+        outs = [self._run(*scene, targets[:chunk])] + [torch.jit.wait(f) for f in futures]
+        return (
+            torch.cat([o[0] for o in outs]),
+            torch.cat([o[1] for o in outs]),
+            torch.cat([o[2] for o in outs]),
+            torch.cat([o[3] for o in outs]),
+            torch.cat([o[4] for o in outs]),
+            torch.cat([o[5] for o in outs]),
+        )
+
+
+def scene_split(module: nn.Module, parts: int, min_rows: int = 4) -> torch.jit.ScriptModule:
+    """The scripted SceneSplit of a (scripted or scriptable) scene-centric model."""
+    scripted: torch.jit.ScriptModule = torch.jit.script(SceneSplit(module, parts, min_rows))
     return scripted

@@ -45,3 +45,23 @@ def test_exported_model_split_rows(tmp_path: Path) -> None:
 def test_bad_parts_are_refused() -> None:
     with pytest.raises(ValueError, match="at least 1"):
         RowSplit(build_model("cv"), parts=0)
+
+
+@pytest.mark.parametrize(("targets", "parts"), [(1, 2), (7, 2), (10, 3)])
+def test_scene_split_equals_one_forward(targets: int, parts: int) -> None:
+    import numpy as np
+
+    from citf_core.model.parallel import scene_split
+    from citf_core.sampling.config import SamplerConfig
+    from citf_core.sampling.scene import build_scene
+    from tests.citf_core.model.test_scene_citf import highway
+
+    torch.manual_seed(0)
+    model = script_model(build_model("citf-scene").eval())
+    split = scene_split(model, parts, min_rows=2)
+    rows = np.arange(2, 2 + targets)
+    batch = build_scene(highway(), rows, SamplerConfig()).to_batch()
+    with torch.no_grad():
+        whole, chunks = predict(model, batch), predict(split, batch)
+    torch.testing.assert_close(whole.mu_m, chunks.mu_m, atol=1e-5, rtol=0)
+    torch.testing.assert_close(whole.mode_prob, chunks.mode_prob, atol=1e-6, rtol=0)
