@@ -73,6 +73,9 @@ def main() -> None:
     parser.add_argument(
         "--program", action="store_true", help="also TorchScript against torch.export"
     )
+    parser.add_argument(
+        "--train", type=int, default=0, metavar="STEPS", help="also time STEPS training steps"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     flush_subnormals()
@@ -107,6 +110,8 @@ def main() -> None:
               f"| {flops['paper'] / 1e6:.0f} |")  # fmt: skip
     if args.program:
         _programs(eager, samples, frames, args)
+    if args.train:
+        _training(samples, args.train)
     if args.profile:
         _profile(scripted["scene"], samples.scene_batch(frames[0]))
 
@@ -143,6 +148,37 @@ def _programs(
         ms = _time(fns, args.repeats)
         cells = " | ".join(f"{ms[k]:.2f}" for k in loaded)
         print(f"| {count} | {batches['scene'].size} | {cells} |")
+
+
+def _training(samples: SampleTensors, steps: int, batch_size: int = 64) -> None:
+    """Training steps (forward, multi-task loss, backward, Adam) of both models on the
+    same batches of 64 targets in scene order (as the trainer draws them), interleaved."""
+    from citf_core.training.loss import MultiTaskLoss
+
+    order = samples.scene_order(torch.Generator().manual_seed(0))
+    index = [order[i * batch_size : (i + 1) * batch_size] for i in range(steps)]
+    models = {"scene": build_model("citf-scene"), "paper": build_model("citf")}
+    losses = {k: MultiTaskLoss(3.0) for k in models}
+    opts = {
+        k: torch.optim.Adam([*m.parameters(), *losses[k].parameters()], lr=1e-4)
+        for k, m in models.items()
+    }
+    seconds = dict.fromkeys(models, 0.0)
+    for i, idx in enumerate(index):
+        for k, m in models.items():
+            batch = samples.batch_for(idx, k == "scene")
+            start = time.perf_counter()
+            loss, _ = losses[k](predict(m, batch), batch)
+            opts[k].zero_grad()
+            loss.backward()
+            opts[k].step()
+            if i >= 3:  # the first steps allocate
+                seconds[k] += time.perf_counter() - start
+    timed = steps - 3
+    print(f"\nTraining, {timed} steps of {batch_size} targets each (after 3 untimed):\n")
+    print("| model | steps/s | targets/s |\n|---|---:|---:|")
+    for k, s in seconds.items():
+        print(f"| {k} | {timed / s:.2f} | {timed * batch_size / s:,.0f} |")
 
 
 def _scene_args(b: object) -> list[torch.Tensor]:

@@ -19,9 +19,10 @@ from torch import Tensor, nn
 from citf_core.batch import LONGITUDINAL_MANEUVERS, Batch
 from citf_core.model.losses import bivariate_nll
 from citf_core.model.prediction import Prediction
+from citf_core.scene import SceneBatch
 
 
-def true_mode(pred: Prediction, batch: Batch) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+def true_mode(pred: Prediction, batch: Batch | SceneBatch) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     """mu (B, F, 2), sigma (B, F, 2), rho (B, F) of the ground-truth maneuver's mode."""
     if pred.n_modes == 1:
         index = torch.zeros(pred.mu_m.shape[0], dtype=torch.long, device=pred.mu_m.device)
@@ -48,7 +49,7 @@ class MultiTaskLoss(nn.Module):
         self.limit = log_var_limit
 
     def forward(
-        self, pred: Prediction, batch: Batch, mse_only: bool = False
+        self, pred: Prediction, batch: Batch | SceneBatch, mse_only: bool = False
     ) -> tuple[Tensor, dict[str, float]]:
         """Scalar loss and its parts (floats, for logging)."""
         assert batch.future_xy_m is not None and batch.future_mask is not None
