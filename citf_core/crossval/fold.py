@@ -21,7 +21,7 @@ from citf_core.crossval.data import DomainData, subset
 from citf_core.crossval.protocol import REAL, Protocol, Recipe, Stage
 from citf_core.evaluation.accumulate import STAT_COLUMNS, batch_target_stats
 from citf_core.model.inputs import wants_scene
-from citf_core.model.registry import build_model
+from citf_core.model.registry import SCENE_KINDS, build_model
 from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.training.config import TrainConfig
 from citf_core.training.run import concat, fit_samples
@@ -48,6 +48,7 @@ def _stage_data(
     train_folds: list[int],
     extra: dict[str, Any],
     mirror: bool,
+    windows: bool,
 ) -> SampleTensors:
     parts = []
     for entry in stage.data:
@@ -55,7 +56,8 @@ def _stage_data(
             parts += [subset(d.samples, d.windows(train_folds, derived=mirror)) for d in domains]
         else:
             if entry not in extra:
-                extra[entry] = load_all_splits(Path(entry))
+                # a scene model reads no windows: a tenth of the memory for big sets
+                extra[entry] = load_all_splits(Path(entry), windows=windows)
             parts.append(extra[entry])
     return concat(parts)
 
@@ -90,7 +92,8 @@ def _train_stage(
     extra: dict[str, Any],
 ) -> None:
     """Train one stage into ``stage_dir`` (resuming its state.pt) and mark it done."""
-    train = _stage_data(stage, domains, plan.train_folds, extra, recipe.mirror)
+    windows = recipe.model not in SCENE_KINDS
+    train = _stage_data(stage, domains, plan.train_folds, extra, recipe.mirror, windows)
     cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
     val = _validation(domains, plan.val_fold, train, cfg.seed)
     described = {

@@ -32,6 +32,7 @@ CONFIG_CLASSES: dict[str, type] = {
     "idm": IDMConfig,
 }
 TRAINABLE_KINDS = ("citf", "citf-scene", "lstm")
+SCENE_KINDS = ("citf-scene",)  # the kinds that read a SceneBatch
 CITF_KINDS = ("citf", "citf-scene")  # the paper's target-centric CITF and the scene-centric
 
 

@@ -32,6 +32,8 @@ VEHICLE_FIELDS = {
 }
 SCENE_KEYS = ("scene_size", "scene_origin_xy_m")
 _NOT_IN_BATCH = ("vehicle_id", "t_s", "target_scene", "target_row")
+# the per-target windows; a scene model needs none of them
+WINDOW_KEYS = ("kinematics", "safety", "behaviour", "agent_mask", "history_mask")
 
 
 def split_of(key: str, train: float = 0.7, val: float = 0.1) -> str:
@@ -171,6 +173,8 @@ class SampleTensors:
         return {k: v[index] for k, v in self.tensors.items() if k not in _NOT_IN_BATCH}
 
     def batch(self, index: torch.Tensor | slice) -> Batch:
+        if "kinematics" not in self.tensors:
+            raise ValueError("these samples were loaded without windows: scene models only")
         return Batch(**self._targets(index))
 
     def scene_batch(self, index: torch.Tensor | slice) -> SceneBatch:
@@ -188,8 +192,7 @@ class SampleTensors:
         nb = v["neighbors"]
         v["neighbors"] = torch.where(nb >= 0, nb + shift[:, None], nb)
         targets = start[inverse] + self.tensors["target_row"][index]
-        inputs = ("kinematics", "safety", "behaviour", "agent_mask", "history_mask")
-        rest = {k: val for k, val in t.items() if k not in inputs}
+        rest = {k: val for k, val in t.items() if k not in WINDOW_KEYS}
         return SceneBatch(**v, targets=targets, **rest)
 
     def batch_for(self, index: torch.Tensor | slice, scene: bool) -> Batch | SceneBatch:
@@ -209,14 +212,16 @@ class SampleTensors:
 
     @staticmethod
     def concat(parts: list[SampleTensors]) -> SampleTensors:
-        """One SampleTensors of several (same fields), scene numbers shifted."""
+        """One SampleTensors of several, scene numbers shifted; the windows are kept only
+        if every part has them."""
         if len(parts) == 1:
             return parts[0]
         shifted, scenes = [], 0
         for p in parts:
             shifted.append({**p.tensors, "target_scene": p.tensors["target_scene"] + scenes})
             scenes += p.scenes.scenes
-        tensors = {k: torch.cat([t[k] for t in shifted]) for k in shifted[0]}
+        common = [k for k in shifted[0] if all(k in t for t in shifted)]
+        tensors = {k: torch.cat([t[k] for t in shifted]) for k in common}
         recording = np.concatenate([p.recording for p in parts])
         return SampleTensors(tensors, recording, SceneTable.concat([p.scenes for p in parts]))
 
@@ -239,18 +244,25 @@ def tensors_from_arrays(parts: list[dict[str, np.ndarray]]) -> SampleTensors:
     return SampleTensors(tensors, recording, SceneTable(vehicles, _starts(size), size))
 
 
-def load_split(samples_dir: Path, split: str) -> SampleTensors:
-    """Every shard of ``split`` under ``samples_dir``, concatenated."""
+def _read(file: Path, windows: bool) -> dict[str, np.ndarray]:
+    with np.load(file) as z:
+        return {k: z[k] for k in z.files if windows or k not in WINDOW_KEYS}
+
+
+def load_split(samples_dir: Path, split: str, windows: bool = True) -> SampleTensors:
+    """Every shard of ``split`` under ``samples_dir``, concatenated; without ``windows``
+    only the scenes and the targets' futures and labels (a scene model's data, a tenth of
+    the memory)."""
     files = sorted((samples_dir / split).glob("shard-*.npz"))
     if not files:
         raise ValueError(f"no shards for split {split!r} under {samples_dir}")
-    return tensors_from_arrays([dict(np.load(f)) for f in files])
+    return tensors_from_arrays([_read(f, windows) for f in files])
 
 
-def load_all_splits(samples_dir: Path) -> SampleTensors:
+def load_all_splits(samples_dir: Path, windows: bool = True) -> SampleTensors:
     """Every window of a samples folder, whatever split it was written to (``citf cv``
-    makes its own folds)."""
+    makes its own folds); ``windows`` as for :func:`load_split`."""
     files = [f for split in SPLITS for f in sorted((samples_dir / split).glob("shard-*.npz"))]
     if not files:
         raise ValueError(f"{samples_dir}: holds no samples")
-    return tensors_from_arrays([dict(np.load(f)) for f in files])
+    return tensors_from_arrays([_read(f, windows) for f in files])

@@ -9,6 +9,7 @@ from typing import Any
 import torch
 
 from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.model.registry import SCENE_KINDS
 from citf_core.sampling.shards import SampleTensors, load_split
 from citf_core.training.config import TrainConfig
 from citf_core.training.distributed import finish, init_world
@@ -70,9 +71,10 @@ def concat(parts: list[SampleTensors]) -> SampleTensors:
     return SampleTensors.concat(parts)
 
 
-def load_splits(dirs: list[Path], split: str) -> SampleTensors:
-    """The ``split`` of every folder that has it, concatenated."""
-    parts = [load_split(d, split) for d in dirs if list((d / split).glob("shard-*.npz"))]
+def load_splits(dirs: list[Path], split: str, windows: bool = True) -> SampleTensors:
+    """The ``split`` of every folder that has it, concatenated (``windows``: see
+    :func:`load_split`)."""
+    parts = [load_split(d, split, windows) for d in dirs if list((d / split).glob("shard-*.npz"))]
     if not parts:
         raise ValueError(f"no {split} samples in {', '.join(map(str, dirs))}")
     return concat(parts)
@@ -122,7 +124,9 @@ def train_run(
     check_same_windows(manifests)
     if not resume:
         _clear_run(out_dir, replace)
-    train, val = load_splits(data_dirs, "train"), load_splits(val_dirs, "val")
+    windows = cfg.model not in SCENE_KINDS  # a scene model reads none
+    train = load_splits(data_dirs, "train", windows)
+    val = load_splits(val_dirs, "val", windows)
     first = next(iter(manifests.values()))
     described = {"data": [str(d) for d in data_dirs], "val_data": [str(d) for d in val_dirs]}
     return fit_samples(

@@ -100,3 +100,14 @@ def test_scene_order_keeps_each_scene_together(written: Path) -> None:
     scene = samples.tensors["target_scene"][order]
     changes = int((scene[1:] != scene[:-1]).sum())
     assert changes == samples.tensors["target_scene"].unique().numel() - 1
+
+
+def test_a_scene_model_loads_no_windows(written: Path) -> None:
+    full, lean = load_split(written, "train"), load_split(written, "train", windows=False)
+    assert "kinematics" in full.tensors and "kinematics" not in lean.tensors
+    pick = torch.tensor([0, len(lean) - 1])
+    torch.testing.assert_close(lean.scene_batch(pick).kinematics, full.scene_batch(pick).kinematics)
+    with pytest.raises(ValueError, match="loaded without windows"):
+        lean.batch(pick)
+    both = SampleTensors.concat([full, lean])
+    assert "kinematics" not in both.tensors and len(both) == 2 * len(full)
