@@ -1,33 +1,29 @@
 """Memory of a session's state and of one tick's model inputs, per vehicle.
 
-    .venv/bin/python bench/memory.py [--vehicles 10 30 100 200] [--seconds 10]
+    .venv/bin/python -P bench/memory.py [--vehicles 10 30 100 200] [--seconds 10]
 
 A session is fed a highway scene of V vehicles at 10 Hz for ``--seconds`` (past the 3 s
 history, so every buffer is full) and its retained size is measured with ``tracemalloc``
 (the bytes it allocated that are still alive). The model inputs of one tick for all V
 targets are measured as array bytes, as windows (target-centric CITF) and as one scene
 (scene-centric CITF). Sessions hold at most ``CITF_MAX_VEHICLES`` vehicles and the store
-``CITF_MAX_SESSIONS`` sessions, which bounds the total.
+``CITF_MAX_SESSIONS`` sessions, which bounds the total. ``-P`` keeps bench/service.py
+from shadowing the ``service`` package.
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
-import sys
 import tracemalloc
 from dataclasses import fields
-from pathlib import Path
 
 import numpy as np
 
-# bench/service.py would shadow the service package: drop this folder from the path
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
-
-from citf_core.features import FeatureConfig  # noqa: E402
-from citf_core.sampling import SamplerConfig  # noqa: E402
-from service.session import Observation, Session, SessionConfig, Snapshot  # noqa: E402
-from service.session.inputs import target_inputs  # noqa: E402
+from citf_core.features import FeatureConfig
+from citf_core.sampling import SamplerConfig
+from service.session import Observation, Session, SessionConfig, Snapshot
+from service.session.inputs import target_inputs
 
 
 def _snapshot(v: int, t: float) -> Snapshot:
