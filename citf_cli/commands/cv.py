@@ -39,6 +39,12 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--run-folds", default=None, help="comma-separated test folds to run (screening)"
     )
+    p.add_argument(
+        "--final",
+        action="store_true",
+        help="instead of scoring: train the recipe on all folds into OUT/final (shared "
+        "stages reused from a cross-validation in OUT) and print its last checkpoint",
+    )
     p.add_argument("--jobs", type=int, default=1, help="folds trained at once (processes)")
     p.add_argument("--threads", type=int, default=1, help="torch threads per fold process")
     p.set_defaults(handler=run)
@@ -71,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise CliError(f"--out {args.out} is a file")
     limit_blas_threads(args.threads)
+    if args.final:
+        return _final(args)
     try:
         protocol = Protocol.from_file(args.protocol, folds=args.folds)
         recipe = Recipe.from_spec(args.recipe)
@@ -103,4 +111,23 @@ def _compare(args: argparse.Namespace) -> int:
     if args.out is not None:
         write_comparison(report, args.out)
         print(f"wrote {args.out}")
+    return 0
+
+
+def _final(args: argparse.Namespace) -> int:
+    """``citf cv --final``: the recipe trained on every fold; prints the checkpoint."""
+    import torch
+
+    from citf_core.crossval import Protocol, Recipe
+    from citf_core.crossval.run import train_final
+
+    if args.run_folds is not None:
+        raise CliError("--final trains on every fold: give no --run-folds")
+    torch.set_num_threads(args.threads)
+    try:
+        protocol = Protocol.from_file(args.protocol, folds=args.folds)
+        checkpoint = train_final(protocol, Recipe.from_spec(args.recipe), args.out)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise CliError(one_line(exc)) from exc
+    print(f"final model of {args.recipe}: {checkpoint}")
     return 0

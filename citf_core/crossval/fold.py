@@ -116,26 +116,35 @@ def train_stages(
     k: int,
     out_dir: Path,
     manifest: dict[str, Any],
+    final: bool = False,
 ) -> Path | None:
     """Run the recipe's stages for test fold ``fold`` and return the checkpoint chosen.
 
     fold None runs only the leading stages that use no fold data (they are shared by all
-    folds, in ``out_dir/shared``; None is returned when there are none). A stage with
-    done.json is not trained again.
+    folds, in ``out_dir/shared``; None is returned when there are none), or with ``final``
+    every stage on all k folds, in ``out_dir/final``, each ending with its last
+    checkpoint: the model to ship once the cross-validation has judged the recipe. A
+    stage with done.json is not trained again.
     """
     train_folds, val_fold = training_folds(k, fold if fold is not None else 0, recipe.select)
+    if final:
+        train_folds, val_fold = list(range(k)), None
     init: Path | None = None
     extra: dict[str, Any] = {}
     for i, stage in enumerate(recipe.stages):
         shared = not any(s.uses_folds for s in recipe.stages[: i + 1])
-        if fold is None and not shared:
+        if fold is None and not shared and not final:
             break
-        where = out_dir / "shared" if shared or fold is None else fold_dir(out_dir, fold)
+        if shared:
+            where = out_dir / "shared"
+        else:
+            where = out_dir / "final" if final else fold_dir(out_dir, fold or 0)
         stage_dir = where / f"stage-{i}"
         if not (stage_dir / DONE_FILE).exists():
             plan = _FoldPlan(fold, train_folds, None if shared else val_fold)
             _train_stage(recipe, stage, stage_dir, domains, plan, manifest, init, extra)
-        init = stage_dir / ("last.pt" if shared or recipe.select == "last" else "best.pt")
+        last = shared or final or recipe.select == "last"
+        init = stage_dir / ("last.pt" if last else "best.pt")
     return init
 
 

@@ -104,3 +104,16 @@ def run_cv(
     report = cv_report(protocol, recipe, out_dir, folds, groups, time.monotonic() - start)
     (out_dir / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
     return report
+
+
+def train_final(protocol: Protocol, recipe: Recipe, out_dir: Path) -> Path:
+    """Train ``recipe`` on every fold of every domain (its shared stages reused from a
+    cross-validation in ``out_dir``) and return the last checkpoint: the model the
+    cross-validation judged, trained on all the data."""
+    if not recipe.trained:
+        raise ValueError(f"recipe {recipe.name} trains nothing: there is no final model")
+    domains, manifest = _check(protocol, recipe, list(range(protocol.folds)))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    chosen = train_stages(recipe, domains, None, protocol.folds, out_dir, manifest, final=True)
+    assert chosen is not None  # a trained recipe has a stage
+    return chosen

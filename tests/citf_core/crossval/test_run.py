@@ -155,3 +155,21 @@ def test_two_runs_compare_paired_on_the_same_windows(
     run_cv(protocol, Recipe("cv", "cv"), partial, folds=[0])
     with pytest.raises(ValueError, match="fold 1 has no result"):
         compare_runs(protocol, partial, tmp_path / "ca")
+
+
+def test_the_final_model_trains_on_every_fold_after_shared_stages(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    from citf_core.crossval.run import train_final
+
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    pretrain = Stage((str(domains["urban"]),), train)  # a samples folder: shared by all folds
+    recipe = Recipe("tiny-scene", "citf-scene", (pretrain, Stage(("real",), train)))
+    out = tmp_path / "final"
+    checkpoint = train_final(_protocol(domains), recipe, out)
+    assert checkpoint == out / "final" / "stage-1" / "last.pt" and checkpoint.is_file()
+    summary = json.loads((out / "final" / "stage-1" / "summary.json").read_text())
+    assert summary["train_folds"] == [0, 1, 2] and summary["val_fold"] is None
+    assert summary["init"] == str(out / "shared" / "stage-0" / "last.pt")
+    with pytest.raises(ValueError, match="trains nothing"):
+        train_final(_protocol(domains), Recipe("cv", "cv"), tmp_path / "cv")
