@@ -2,9 +2,8 @@
 
 - :func:`limit_blas_threads`: the per-frame feature kernels work on matrices of a few
   dozen rows: a multi-threaded BLAS only adds hand-off cost there, and on a busy machine
-  its spinning threads can make a 100-vehicle frame 25x slower (measured: 128 ms instead
-  of 4.7 ms with two busy cores). Programs that run the features (the CLI, the service,
-  benchmarks) call it once.
+  its spinning threads stall every frame. Programs that run the features (the CLI, the
+  service, benchmarks) call it once.
 - :func:`keep_freed_memory`: the service's per-request arrays stop page-faulting
   (``citf serve``).
 - :func:`flush_subnormals`: the service's inference thread, against slow subnormal math.
@@ -50,11 +49,9 @@ def keep_freed_memory() -> bool:
     A service request allocates and frees arrays of 0.1-1 MB (a 30-target window is
     30 x 9 x 16 x 23 doubles, 0.8 MB). By default glibc serves such sizes with fresh
     ``mmap`` pages or trims them off the heap when freed, so the next request pays a page
-    fault per 4 KiB touched: 475 faults per window build, measured, about half of its
-    time. Blocks below 32 MB now come from the heap, which is trimmed only when more than
-    256 MB sit free at its top; the process keeps its peak heap (+23-34 MB resident for
-    the service, docs/performance.md). Returns False where the C library has no
-    ``mallopt`` (not glibc), or refused a setting.
+    fault per 4 KiB touched. Here blocks below 32 MB come from the heap, which is trimmed
+    only when more than 256 MB sit free at its top: the process keeps its peak heap.
+    Returns False where the C library has no ``mallopt`` (not glibc), or refused a setting.
     """
     import ctypes
 
@@ -71,8 +68,7 @@ def flush_subnormals() -> bool:
     """Treat subnormal floats as zero in the calling thread (x86 FTZ/DAZ) and in the
     threads it starts later, which inherit the setting: TorchScript's inter-op pool, when
     this thread is the first to fork. Inputs far from the training data can drive the
-    trained CITF's LSTMs into subnormal numbers, on which the CPU is slow: random features
-    made a 32-target forward pass 21.9 ms instead of 17.2 (docs/performance.md). Only
+    trained CITF's LSTMs into subnormal numbers, on which the CPU is slow. Only
     numbers below float32's smallest normal (1.2e-38) become 0. Returns False where the
     CPU has no such mode.
     """

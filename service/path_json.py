@@ -1,12 +1,10 @@
 """Path points rendered straight to JSON text by a compiled loop.
 
-A 30-vehicle response holds 30 x 9 x 25 path points of six numbers each. Rounding them,
-building 6,750 Python dicts and letting orjson format their 40,500 floats took 3.9-4.3 ms
-on a quiet machine (16.9 ms on a busy one). This writes the same text
-(``[{"t":0.2,"x":...,"rho":...},...]`` per path) from the (P, F, 6) array in one compiled
-pass, 2.1 ms (4.5 ms); with two digits written per division 1.2 ms (render only, 270
-paths, median of 200, 2026-12-14 03:10 UTC, against 1.9 ms digit by digit in the same
-minute), and the response embeds each path as an ``orjson.Fragment``.
+A 30-vehicle response holds 30 x 9 x 25 path points of six numbers each; rounding them and
+building 6,750 Python dicts for orjson would be CPU that every request pays, the reused
+answers between ticks too. This writes the same text (``[{"t":0.2,"x":...,"rho":...},...]``
+per path) from the (P, F, 6) array in one compiled pass, two digits per division, and the
+response embeds each path as an ``orjson.Fragment``.
 
 Numbers are written in fixed point with ``DECIMALS`` digits, trailing zeros trimmed (at
 least one kept, so every number reads as a float): the decimal string of n / 10^6 with

@@ -24,7 +24,7 @@ FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 TABLE_SUFFIXES = (".parquet", ".csv")
 
 
-MAX_HZ = 1000.0  # resampling rate; 1e9 Hz took 22 GB before the kernel killed it
+MAX_HZ = 1000.0  # resampling rate: the output grows with it, so a typo cannot fill memory
 
 
 def register(subparsers: Any) -> None:

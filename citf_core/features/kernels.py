@@ -1,7 +1,7 @@
 """Compiled (numba) per-frame kernels: pairwise safety terms and the shortest-path measures.
 
 At scene sizes (10-100 vehicles) a frame's features are a few hundred small array
-operations; in numpy each pays ~1-3 us of dispatch, which was most of the frame's time.
+operations, and in numpy their dispatch, not their arithmetic, would be the frame's time.
 These loops compile once (cached on disk) and run without the GIL. They are the only
 implementation: :mod:`pairwise` and :mod:`centrality` call them, and the tests hold them
 to the NetworkX reference of FEATURES.md. Shapes: N vehicles (pairwise), m non-isolated

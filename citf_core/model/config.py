@@ -49,7 +49,7 @@ class CITFConfig:
 
     The paper gives no widths. The defaults keep the per-agent, per-step encoders narrow
     (they run on B x N x H tokens) and put most parameters in the decoder, which runs once
-    per target: that is what keeps a 32-target scene near 10 ms on 2 CPU cores.
+    per target, so the width costs per target rather than per agent and step.
 
     The ``use_*``/``relative_priority``/``multimodal`` switches reproduce the paper's
     ablation Models A-E (see :func:`CITFConfig.ablation`).

@@ -3,8 +3,8 @@
 Reading chosen (see docs/model.md): eq. 39 literally, F_theta over the n history tokens of
 O_bar, then F_theta over its output sequence; one linear head maps the last output to the
 whole future (F steps x M modes x 5 parameters) and two heads to the maneuvers. No LSTM
-runs over the future, and none per mode: running an LSTM(128) over 25 future steps once per
-mode cost 14 of 17 ms for 30 targets in a prototype on the 2-core CPU, one pass under 2 ms.
+runs over the future, and none per mode: a recurrent pass per mode and future step would be
+most of the forward pass's time.
 
 **Choice (maneuver heads):** with ``maneuver_history`` the two maneuver heads read, beside
 the decoder's summary, an MLP embedding of the target's own standardised (p, v, a) history

@@ -25,12 +25,9 @@ def linear_rows(x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
     """``functional.linear(x, weight, bias)``: x (..., C_in) -> (..., C_out) as one
     product over the 2-D rows.
 
-    The LSTMs' batch-first outputs are strided (time-major underneath), and a Linear on
-    such a 3-D input ran as a batched product per sequence (``bmm``); on 2-D rows it is
-    one copy and one ``addmm``. (``mm`` plus an in-place bias, the CPU path until
-    2026-12-17, was the faster one on the Intel VM of the sessions before and 5-24% slower
-    per product on the AMD EPYC VM of 2026-12-17: ``bench/kernels.py`` times both,
-    docs/performance.md has the A/Bs.)"""
+    The LSTMs' batch-first outputs are strided (time-major underneath): a Linear on such a
+    3-D input runs a batched product per sequence, on 2-D rows one copy and one ``addmm``
+    (``bench/kernels.py`` times it against ``mm`` plus an in-place bias)."""
     if x.dim() < 2:
         return functional.linear(x, weight, bias)
     rows = functional.linear(x.reshape(-1, x.shape[-1]), weight, bias)
@@ -48,7 +45,7 @@ def mlp(in_dim: int, out_dim: int) -> nn.Sequential:
     """phi_MLP: the paper describes it as "a fully connected layer"; Linear + ReLU.
 
     The ReLU works in place on the Linear's fresh output (nothing else holds it): one
-    pass over memory fewer per token, ~3% of a CITF forward (bench/model.py --compare)."""
+    pass over memory fewer per token."""
     return nn.Sequential(RowLinear(in_dim, out_dim), nn.ReLU(inplace=True))
 
 
@@ -57,9 +54,7 @@ class GatedNorm(nn.Module):
 
     GLU(alpha) = (alpha W1 + b1) * sigmoid(alpha W2 + b2); one Linear holds both halves
     (rows [W1; W2], as ``functional.glu`` splits them), applied as two products: the halves
-    of one (..., 2 C) output are strided, and element-wise kernels on strided halves are
-    slow (4,608 rows, C = 24: one product + ``glu`` 476 us, two products + sigmoid and
-    multiply 316 us).
+    of one (..., 2 C) output are strided, and element-wise kernels on strided halves are slow.
     """
 
     def __init__(self, in_dim: int, out_dim: int) -> None:
@@ -125,9 +120,7 @@ class MultiHeadAttention(nn.Module):
         """self_attention without the output projection: (S, T, dim)."""
         weight = torch.cat([self.q.weight, self.k.weight, self.v.weight], dim=0)
         bias = torch.cat([self.q.bias, self.k.bias, self.v.bias], dim=0)
-        # linear_rows takes 2-D rows: the LSTMs' batch-first outputs are strided
-        # (time-major underneath), and Linear on such a 3-D input ran as a batched product
-        # per sequence (1-3% of a forward pass, bench/model.py --compare)
+        # linear_rows: one product over 2-D rows, not a batched one per strided sequence
         q, k, v = linear_rows(x, weight, bias).chunk(3, dim=-1)
         return self._attend(q, k, v, valid)
 
@@ -145,8 +138,7 @@ class TokenGroupNorm(nn.Module):
 
     Computed as a layer norm over each group's C / G channels, then the per-channel
     affine map: the same function as ``nn.GroupNorm`` on the (S * T, C) rows (its
-    parameters, so checkpoints are unchanged), whose CPU kernel took 224 against 133 us
-    for 512 tokens of 92 channels in 4 groups."""
+    parameters, so checkpoints are unchanged), whose CPU kernel is the slower of the two."""
 
     def __init__(self, groups: int, channels: int) -> None:
         super().__init__()
@@ -168,7 +160,7 @@ def gaussian_params(raw: Tensor, mu_scale_m: float = 1.0) -> tuple[Tensor, Tenso
     sigma = softplus + 1e-3 m rather than exp: exp of an untrained head overflows the NLL.
     """
     mu = raw[..., 0:2] * mu_scale_m
-    # softplus on a strided slice takes a slow elementwise path (~3x on CPU): copy first
+    # softplus on a strided slice takes a slow element-wise path on CPU: copy first
     sigma = nn.functional.softplus(raw[..., 2:4].contiguous()) + 1e-3
     rho = torch.tanh(raw[..., 4]) * (1.0 - 1e-4)
     return mu, sigma, rho

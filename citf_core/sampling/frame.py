@@ -49,8 +49,8 @@ def to_target_frame(
 def _rotate(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
     """rot (B, 2, 2) applied to v (B, ..., 2): out_i = rot_i0 v_0 + rot_i1 v_1.
 
-    Written out rather than as einsum, which took ~0.3 ms per call on the service's
-    (30, 9, 16, 2) arrays against ~0.05 ms for these element-wise products.
+    Written out rather than as einsum, whose overhead dominates at the service's sizes
+    (30, 9, 16, 2): four element-wise products are cheaper.
     """
     r = rot.reshape((rot.shape[0],) + (1,) * (v.ndim - 2) + (2, 2))
     x, y = v[..., 0], v[..., 1]

@@ -67,8 +67,8 @@ def _between_two(
 ) -> np.ndarray:
     """:func:`resample` of a two-sample track (the service's case: a vehicle's last
     observation and its new one), point by point: the general path's arithmetic in the
-    same order, so the same numbers, without its searches and masks (~30 us a call, a
-    call per vehicle and snapshot). values (2, C) float64 -> (G, C)."""
+    same order, so the same numbers, without its searches and masks (it runs once per
+    vehicle and snapshot). values (2, C) float64 -> (G, C)."""
     tol = EDGE_TOL * dt_s
     v0, v1 = values[0], values[1]
     step = v1 - v0

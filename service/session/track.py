@@ -41,7 +41,8 @@ class VehicleTrack:
 
     def copy(self) -> VehicleTrack:
         """An independent copy: a plan writes into it, the session's own stays as it was.
-        (Per vehicle and snapshot: 2.2 us this way, 8.6 with ``copy.copy``.)"""
+        Built from ``__dict__`` directly, cheaper than ``copy.copy``: it runs per vehicle
+        and snapshot."""
         twin = object.__new__(VehicleTrack)
         state = self.__dict__.copy()
         for name in _ARRAYS:
