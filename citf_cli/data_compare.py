@@ -16,7 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import FILE_ERRORS, CliError, one_line
+from citf_cli.errors import FILE_ERRORS, CliError
+from citf_core.errors import one_line
 
 READ_ERRORS: tuple[type[BaseException], ...] = (*FILE_ERRORS, ValueError, KeyError)
 

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from citf_cli.errors import CliError, one_line
+from citf_cli.errors import CliError
 from citf_cli.progress import Progress
+from citf_core.errors import one_line
+from citf_core.io import atomic_path
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from citf_core.sampling.pipeline import SplitRule
 
 
 def add_samples(sub: Any) -> None:
@@ -94,6 +97,22 @@ def _check_replaceable(out: Path, inputs: list[Path]) -> None:
     )
 
 
+def _check_written(manifest: dict[str, Any], rule: SplitRule, args: argparse.Namespace) -> None:
+    """CliError (and so no ``--out``) when the samples are not what was asked for."""
+    found = {rule.group(name) for name in manifest["recordings"]}
+    unknown = sorted({*rule.val_groups, *rule.test_groups} - found)
+    if unknown:  # a typo would put those scenes in train and leave val or test empty
+        raise CliError(
+            f"--val-groups / --test-groups name groups no recording is in: {unknown} "
+            f"(the inputs' groups: {sorted(found)}); {args.out} was not written"
+        )
+    if not sum(manifest["counts"].values()):
+        raise CliError(
+            "no samples: no track of the inputs has a full history and future "
+            f"at --stride {args.stride}; {args.out} was not written"
+        )
+
+
 def run_samples(args: argparse.Namespace) -> int:
     """Handler of ``citf data samples``."""
     from citf_core.features import FeatureConfig
@@ -124,42 +143,23 @@ def run_samples(args: argparse.Namespace) -> int:
     except (ValueError, TypeError) as exc:
         raise CliError(str(exc)) from exc
     limit_blas_threads(1)
-    partial = args.out.with_name(f".{args.out.name}.partial")
-    shutil.rmtree(partial, ignore_errors=True)
-    try:
-        with Progress("samples", "recording", enabled=not args.no_progress, delay_s=2.0) as bar:
-            manifest = write_samples(
-                _recordings(args.inputs, args.segment_m),
-                partial,
-                sampler,
-                FeatureConfig(),
-                rule,
-                stride=args.stride,
-                drop_frames=args.drop_frames,
-                progress=bar.update,
-                mirror=args.mirror,
-            )
-    except ValueError as exc:
-        raise CliError(one_line(exc)) from exc
-    finally:
-        if not (partial / "manifest.json").exists():
-            shutil.rmtree(partial, ignore_errors=True)
-    found = {rule.group(name) for name in manifest["recordings"]}
-    unknown = sorted({*rule.val_groups, *rule.test_groups} - found)
-    if unknown:  # a typo would put those scenes in train and leave val or test empty
-        shutil.rmtree(partial, ignore_errors=True)
-        raise CliError(
-            f"--val-groups / --test-groups name groups no recording is in: {unknown} "
-            f"(the inputs' groups: {sorted(found)}); {args.out} was not written"
-        )
-    if not sum(manifest["counts"].values()):
-        shutil.rmtree(partial, ignore_errors=True)
-        raise CliError(
-            "no samples: no track of the inputs has a full history and future "
-            f"at --stride {args.stride}; {args.out} was not written"
-        )
-    shutil.rmtree(args.out, ignore_errors=True)
-    partial.rename(args.out)
+    with atomic_path(args.out) as partial:
+        try:
+            with Progress("samples", "recording", enabled=not args.no_progress, delay_s=2.0) as bar:
+                manifest = write_samples(
+                    _recordings(args.inputs, args.segment_m),
+                    partial,
+                    sampler,
+                    FeatureConfig(),
+                    rule,
+                    stride=args.stride,
+                    drop_frames=args.drop_frames,
+                    progress=bar.update,
+                    mirror=args.mirror,
+                )
+        except ValueError as exc:
+            raise CliError(one_line(exc)) from exc
+        _check_written(manifest, rule, args)
     counts = ", ".join(f"{k} {v}" for k, v in manifest["counts"].items())
     if args.mirror:
         counts += f"; {manifest['mirror']['train_samples']} of train mirrored"

@@ -8,8 +8,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import FILE_ERRORS, CliError, one_line
+from citf_cli.errors import FILE_ERRORS, CliError
 from citf_cli.progress import Progress
+from citf_core.errors import one_line
 
 READ_ERRORS: tuple[type[BaseException], ...] = (*FILE_ERRORS, ValueError)  # bad JSON too
 

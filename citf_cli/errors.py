@@ -1,5 +1,6 @@
 """The one exception type the CLI turns into a one-line message and exit code 2, and the
-errors of files and their contents that it reports the same way."""
+errors of files and their contents that it reports the same way (with
+:func:`citf_core.errors.one_line`)."""
 
 import zipfile
 
@@ -18,8 +19,3 @@ FILE_ERRORS: tuple[type[BaseException], ...] = (
 
 class CliError(Exception):
     """A problem with the user's input or invocation, reported without a traceback."""
-
-
-def one_line(exc: BaseException) -> str:
-    """The exception's message on one line (its type's name when it has none)."""
-    return " ".join(str(exc).split()) or type(exc).__name__

@@ -19,7 +19,8 @@ import sys
 from collections.abc import Sequence
 
 from citf_cli import commands
-from citf_cli.errors import FILE_ERRORS, CliError, one_line
+from citf_cli.errors import FILE_ERRORS, CliError
+from citf_core.errors import one_line
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -6,16 +6,15 @@ not pay for it.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from citf_cli.errors import CliError
+from citf_core.errors import one_line
+from citf_core.io import atomic_path
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -48,8 +47,7 @@ def read_table(path: Path, columns: Sequence[str]) -> pd.DataFrame:
     try:
         df = pd.read_csv(path) if fmt == "csv" else pd.read_parquet(path)  # type: ignore[attr-defined]
     except Exception as exc:  # any parser failure is a bad file, reported in one line
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CliError(f"{path}: cannot read {fmt}: {first}") from exc
+        raise CliError(f"{path}: cannot read {fmt}: {one_line(exc, first_only=True)}") from exc
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise CliError(f"{path}: missing column(s) {', '.join(missing)}")
@@ -78,24 +76,11 @@ def where(df: pd.DataFrame, row: int) -> str:
     return f"data row {row + 1}" + (f" ({', '.join(context)})" if context else "")
 
 
-@contextlib.contextmanager
-def atomic_output(path: Path) -> Iterator[Path]:
-    """A temporary path beside ``path``, renamed onto it only if the block succeeds."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-
-
 def write_table(df: pd.DataFrame, path: Path) -> None:
     """Write ``df`` as CSV or Parquet (by extension), atomically."""
     fmt = table_format(path)
-    with atomic_output(path) as tmp:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
         if fmt == "csv":
             df.to_csv(tmp, index=False)
         else:

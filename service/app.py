@@ -15,7 +15,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 from starlette.middleware.gzip import GZipMiddleware
 
-from citf_core.batch import Batch
+from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY, Batch
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
 from citf_core.model.export import MODEL_FILE
@@ -133,9 +133,9 @@ def _still_windows(b: int, sampler: SamplerConfig) -> Batch:
     """B targets alone in their windows, standing at the origin."""
     h, n = sampler.history_steps, sampler.max_neighbors + 1
     return Batch(
-        kinematics=torch.zeros(b, n, h, 6),
-        safety=torch.zeros(b, n, h, 5),
-        behaviour=torch.zeros(b, n, h, 18),
+        kinematics=torch.zeros(b, n, h, N_KINEMATICS),
+        safety=torch.zeros(b, n, h, N_SAFETY),
+        behaviour=torch.zeros(b, n, h, N_BEHAVIOUR),
         agent_mask=torch.from_numpy(np.eye(1, n, dtype=bool).repeat(b, 0)),
         history_mask=torch.ones(b, n, h, dtype=torch.bool),
         origin_xy_m=torch.zeros(b, 2),
@@ -145,7 +145,7 @@ def _still_windows(b: int, sampler: SamplerConfig) -> Batch:
 
 def _still_scene(v: int, h: int, sampler: SamplerConfig) -> SceneBatch:
     """A scene of V vehicles 10 m apart in a row, every one a target."""
-    kinematics = torch.zeros(v, h, 6)
+    kinematics = torch.zeros(v, h, N_KINEMATICS)
     kinematics[:, :, 0] = 10.0 * torch.arange(v, dtype=torch.float32)[:, None]
     rows = torch.arange(v)
     neighbors = torch.full((v, sampler.max_neighbors), -1, dtype=torch.long)
@@ -153,8 +153,8 @@ def _still_scene(v: int, h: int, sampler: SamplerConfig) -> SceneBatch:
         neighbors[:, j - 1] = (rows + j) % v  # the next vehicles down the row
     return SceneBatch(
         kinematics=kinematics,
-        safety=torch.zeros(v, h, 5),
-        behaviour=torch.zeros(v, h, 18),
+        safety=torch.zeros(v, h, N_SAFETY),
+        behaviour=torch.zeros(v, h, N_BEHAVIOUR),
         history_mask=torch.ones(v, h, dtype=torch.bool),
         vehicle_heading_rad=torch.zeros(v),
         neighbors=neighbors,

@@ -22,3 +22,24 @@ def test_no_dates_or_machines_in_the_code(package: str) -> None:
         if HISTORY.search(line)
     ]
     assert hits == [], "measurements belong in docs/performance.md:\n" + "\n".join(hits)
+
+
+def _files_with(text: str) -> list[str]:
+    return sorted(
+        str(path.relative_to(ROOT))
+        for package in PACKAGES
+        for path in (ROOT / package).rglob("*.py")
+        if text in path.read_text()
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "home"),
+    [
+        (".partial", ["citf_core/io.py"]),  # write-then-rename: citf_core.io.atomic_path
+        ("str(exc).strip().splitlines()", []),  # an exception's first line: errors.one_line
+        ('"ngsim", "highd"', ["citf_core/data/formats.py"]),  # the list of native formats
+    ],
+)
+def test_one_implementation_of_each_job(text: str, home: list[str]) -> None:
+    assert _files_with(text) == home

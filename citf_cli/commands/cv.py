@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError, one_line
+from citf_cli.errors import CliError
+from citf_core.errors import one_line
 
 
 def register(sub: Any) -> None:

@@ -17,10 +17,12 @@ from citf_cli.data_compare import add_compare, add_spacetime
 from citf_cli.data_labels import add_plot_labels
 from citf_cli.data_samples import add_samples
 from citf_cli.data_sumo import add_sumo, add_sumo_set
-from citf_cli.errors import CliError, one_line
+from citf_cli.errors import CliError
 from citf_cli.progress import Progress, is_terminal
+from citf_core.data.formats import NATIVE_FORMATS
+from citf_core.errors import one_line
+from citf_core.io import atomic_path
 
-FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 TABLE_SUFFIXES = (".parquet", ".csv")
 
 
@@ -41,7 +43,7 @@ def register(subparsers: Any) -> None:
 def _add_convert(sub: Any) -> None:
     p = sub.add_parser("convert", help="convert a native data set to the canonical table")
     # Checked in the handler, not by argparse `choices`, so a bad value is a one-line error.
-    p.add_argument("--format", required=True, help=f"input format: {', '.join(FORMATS)}")
+    p.add_argument("--format", required=True, help=f"input format: {', '.join(NATIVE_FORMATS)}")
     p.add_argument("input", type=Path, metavar="INPUT", help="file (or CommonRoad folder)")
     p.add_argument("--out", type=Path, required=True, help="output table, .parquet or .csv")
     p.add_argument("--hz", type=float, default=None, help="resample to this rate (e.g. 10)")
@@ -60,8 +62,8 @@ def _make_source(args: argparse.Namespace) -> Any:
 
 
 def _run_convert(args: argparse.Namespace) -> int:
-    if args.format not in FORMATS:
-        raise CliError(f"unknown format {args.format!r} (choose from {', '.join(FORMATS)})")
+    if args.format not in NATIVE_FORMATS:
+        raise CliError(f"unknown format {args.format!r} (choose from {', '.join(NATIVE_FORMATS)})")
     if not args.input.exists():
         raise CliError(f"input not found: {args.input}")
     _check_table_path(args.out)
@@ -84,7 +86,7 @@ def _run_convert(args: argparse.Namespace) -> int:
             f"wrote {writer.rows} rows to {args.out} ({source.report.summary()})", file=sys.stderr
         )
 
-    _write_atomically(args.out, write, args.input)
+    _write_table(args.out, write, args.input)
     return 0
 
 
@@ -102,26 +104,21 @@ def _user_errors(make: Callable[[], Any]) -> Any:
         raise CliError(one_line(exc)) from exc
 
 
-def _write_atomically(out: Path, write: Callable[[Any], None], source: Path) -> None:
-    """Run ``write`` on a writer for a temporary file, renamed to ``out`` only on success;
-    errors reading ``source`` are one-line CliErrors."""
+def _write_table(out: Path, write: Callable[[Any], None], source: Path) -> None:
+    """Run ``write`` on a table writer whose file replaces ``out`` only on success; errors
+    reading ``source`` are one-line CliErrors."""
     from citf_core.data.writer import TrackTableWriter
 
-    partial = out.with_name(f".{out.stem}.partial{out.suffix}")
-    try:
-        with TrackTableWriter(partial) as writer:
-            try:
-                write(writer)
-            except (ValueError, OSError, KeyError) as exc:
-                raise CliError(one_line(exc)) from exc
-            except (TypeError, IndexError, AttributeError) as exc:
-                # a cell of the wrong kind (text in a number column, an empty table where
-                # a row is needed) reaching the reader's arithmetic
-                kind = type(exc).__name__
-                raise CliError(f"{source}: malformed input ({kind}: {one_line(exc)})") from exc
-        partial.replace(out)
-    finally:
-        partial.unlink(missing_ok=True)
+    with atomic_path(out) as partial, TrackTableWriter(partial) as writer:
+        try:
+            write(writer)
+        except (ValueError, OSError, KeyError) as exc:
+            raise CliError(one_line(exc)) from exc
+        except (TypeError, IndexError, AttributeError) as exc:
+            # a cell of the wrong kind (text in a number column, an empty table where
+            # a row is needed) reaching the reader's arithmetic
+            kind = type(exc).__name__
+            raise CliError(f"{source}: malformed input ({kind}: {one_line(exc)})") from exc
 
 
 SUBCOMMANDS: tuple[Callable[[Any], None], ...] = (

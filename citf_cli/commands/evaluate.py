@@ -6,9 +6,11 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError, one_line
+from citf_cli.errors import CliError
+from citf_core.data.formats import NATIVE_FORMATS
+from citf_core.errors import one_line
 
-FORMATS = ("samples", "table", "ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
+FORMATS = ("samples", "table", *NATIVE_FORMATS)  # see citf_core.evaluation.data
 
 
 def register(sub: Any) -> None:

@@ -18,8 +18,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from citf_cli.errors import CliError, one_line
+from citf_cli.errors import CliError
 from citf_cli.progress import Progress
+from citf_core.errors import one_line
 
 # The extra of pyproject.toml that installs each third-party module replay imports: a
 # service-only install lacks the table readers.

@@ -20,6 +20,7 @@ import torch
 from citf_core.crossval.data import DomainData, subset
 from citf_core.crossval.protocol import REAL, Protocol, Recipe, Stage
 from citf_core.evaluation.accumulate import STAT_COLUMNS, batch_target_stats
+from citf_core.io import atomic_path
 from citf_core.model.inputs import wants_scene
 from citf_core.model.registry import SCENE_KINDS, build_model
 from citf_core.sampling.shards import SampleTensors, load_all_splits
@@ -217,7 +218,6 @@ def run_fold(
         "torch_threads": torch.get_num_threads(),
     }
     (here / COST_FILE).write_text(json.dumps(cost, indent=2) + "\n")
-    partial = here / f".{RESULT_FILE}.partial.npz"
-    np.savez(partial, **arrays)  # type: ignore[arg-type]
-    partial.rename(here / RESULT_FILE)
+    with atomic_path(here / RESULT_FILE) as partial:  # a result file means a finished fold
+        np.savez(partial, **arrays)  # type: ignore[arg-type]
     return here / RESULT_FILE

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from citf_core.io import atomic_path, partial_path
 from citf_core.reporting.cv_tables import cv_caption, cv_figure, cv_table
 from citf_core.reporting.figures import rmse_figure, scene_figure
 from citf_core.reporting.tables import relative_to, rmse_table
@@ -144,7 +145,7 @@ def build_report(spec_path: Path, out: Path, figures: Path) -> Path:
     base = Path(spec.get("base", ".")).resolve() if "base" in spec else Path.cwd()
     # figures are drawn into a staging folder and moved, and the page written, only once
     # every section has built: a failing spec leaves the previous page and figures as they were
-    staged = figures.parent / f".{figures.name}.partial"
+    staged = partial_path(figures)
     shutil.rmtree(staged, ignore_errors=True)
     staged.mkdir(parents=True)
     try:
@@ -156,13 +157,11 @@ def build_report(spec_path: Path, out: Path, figures: Path) -> Path:
         if spec.get("notes"):
             lines += ["## Notes", "", spec["notes"], ""]
         lines += [f"*Built by `citf report --spec {spec_path.as_posix()}`.*", ""]
-        page = "\n".join(lines)
-        partial = out.with_name(f".{out.name}.partial")
-        partial.write_text(page)
-        figures.mkdir(parents=True, exist_ok=True)
-        for png in staged.iterdir():
-            png.replace(figures / png.name)
-        partial.replace(out)
+        with atomic_path(out) as partial:
+            partial.write_text("\n".join(lines))
+            figures.mkdir(parents=True, exist_ok=True)
+            for png in staged.iterdir():
+                png.replace(figures / png.name)
     finally:
         shutil.rmtree(staged, ignore_errors=True)
     return out

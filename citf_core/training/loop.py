@@ -14,6 +14,7 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
+from citf_core.errors import one_line
 from citf_core.evaluation import evaluate_batches
 from citf_core.features.config import FeatureConfig
 from citf_core.model.checkpoint import save_checkpoint
@@ -94,7 +95,7 @@ class Trainer:
         except Exception as exc:  # torch.load and load_state_dict raise many types
             # truncated or foreign files, another model's weights: torch's own messages run
             # to many lines and name no file
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            first = one_line(exc, first_only=True)
             raise ValueError(
                 f"{path}: not a resumable training state of this run's model ({first})"
             ) from exc

@@ -2,9 +2,8 @@
 
 from pathlib import Path
 
+from citf_core.data.formats import NATIVE_FORMATS
 from citf_core.data.sources.base import ConversionReport, TrackSource
-
-NATIVE_FORMATS = ("ngsim", "highd", "commonroad", "sumo", "i80-carfollowing")
 
 
 def make_source(

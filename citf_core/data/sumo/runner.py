@@ -28,6 +28,7 @@ from citf_core.data.sumo.network import highway_plan
 from citf_core.data.sumo.plan import RoadPlan, build_plan
 from citf_core.data.sumo.urban import urban_plan
 from citf_core.data.writer import TrackTableWriter
+from citf_core.io import atomic_path
 
 
 @dataclass(frozen=True)
@@ -135,15 +136,13 @@ def _convert(
     sizes = {v.driver.name: (v.driver.length_m, v.driver.width_m) for v in departures}
     source = SumoFcdSource(sizes, lanes, recording=config.recording_name)
     rng = np.random.default_rng([config.seed, 1])  # a stream apart from the demand's
-    partial = table.with_name(f"{table.stem}.partial{table.suffix}")
-    with TrackTableWriter(partial) as writer:
+    with atomic_path(table) as partial, TrackTableWriter(partial) as writer:
         for chunk in source.iter_tables(fcd):
             # every vehicle has its own vType name@number; the class is the driver type
             chunk["vehicle_class"] = chunk["vehicle_class"].str.split("@").str[0]
             writer.write(add_position_noise(chunk, config.noise_m, config.step_s, rng))
             if progress is not None:
                 progress(len(chunk))
-    partial.replace(table)
     return source, writer.rows
 
 
