@@ -99,11 +99,11 @@ def build_predictor(
     )
     worker = InferenceWorker(
         model,
-        settings.max_batch,
-        settings.max_wait_ms / 1e3,
-        settings.queue_size,
-        settings.torch_threads,
-        metrics.observe_batch,
+        max_batch=settings.max_batch,
+        max_wait_s=settings.max_wait_ms / 1e3,
+        queue_size=settings.queue_size,
+        torch_threads=settings.torch_threads,
+        observe=metrics.observe_batch,
     )
     identity = model_identity(model.path)
     metrics.model_info.info(

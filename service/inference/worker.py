@@ -58,6 +58,7 @@ class InferenceWorker:
     def __init__(
         self,
         model: ExportedModel,
+        *,
         max_batch: int,
         max_wait_s: float,
         queue_size: int,

@@ -18,7 +18,7 @@ from service.session.observation import Observation, VehicleId
 from service.session.track import VehicleTrack
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)  # four floats and three arrays: by name
 class TrackPlan:
     """The new grid steps of one vehicle after an observation at ``t_s``.
 
@@ -43,6 +43,7 @@ def plan_observation(
     obs: Observation,
     t_s: float,
     track: VehicleTrack | None,
+    *,
     scene_tick: int | None,
     history_steps: int,
     dt_s: float,
@@ -68,16 +69,16 @@ def plan_observation(
             np.array([base.last_t_s, t_s]), np.stack([prev, now]), dt_s, k_after
         )
     return TrackPlan(
-        obs.vehicle_id,
-        t_s,
-        base,
-        restart,
-        ticks,
-        values,
-        now,
-        heading_raw,
-        correction,
-        velocity_known,
+        vehicle_id=obs.vehicle_id,
+        t_s=t_s,
+        track=base,
+        restart=restart,
+        ticks=ticks,
+        values=values,
+        values_now=now,
+        heading_raw=heading_raw,
+        heading_correction=correction,
+        velocity_known=velocity_known,
     )
 
 

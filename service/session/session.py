@@ -189,10 +189,10 @@ class Session:
             obs,
             t_s,
             self.tracks.get(obs.vehicle_id),
-            self.tick,
-            sampler.history_steps,
-            sampler.dt_s,
-            self.config.max_gap_s,
+            scene_tick=self.tick,
+            history_steps=sampler.history_steps,
+            dt_s=sampler.dt_s,
+            max_gap_s=self.config.max_gap_s,
         )
 
     def _step_features(

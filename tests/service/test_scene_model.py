@@ -48,7 +48,14 @@ def test_scenes_of_several_sessions_share_a_forward_and_get_their_own_rows(
     ]
     alone = [scene_model.predict(s).mu_m.numpy() for s in scenes]
     sizes: list[int] = []
-    worker = InferenceWorker(scene_model, 64, 0.05, 8, 1, lambda b, _s: sizes.append(b))
+    worker = InferenceWorker(
+        scene_model,
+        max_batch=64,
+        max_wait_s=0.05,
+        queue_size=8,
+        torch_threads=1,
+        observe=lambda b, _s: sizes.append(b),
+    )
     worker.start()
 
     async def run() -> list[np.ndarray]:

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from citf_core.batch import Batch
+from citf_core.model import ExportedModel
 from service.inference import InferenceWorker
 
 
@@ -32,7 +33,9 @@ def test_a_failure_after_the_forward_pass_fails_the_job_not_the_thread(model) ->
         if len(calls) == 1:
             raise RuntimeError("metrics backend down")
 
-    worker = InferenceWorker(model, 8, 0.0, 4, 1, observe)
+    worker = InferenceWorker(
+        model, max_batch=8, max_wait_s=0.0, queue_size=4, torch_threads=1, observe=observe
+    )
     worker.start()
 
     async def run() -> None:
@@ -59,7 +62,7 @@ def test_the_inference_thread_flushes_subnormals_before_it_runs_the_model(
     monkeypatch.setattr(
         worker_module, "flush_subnormals", lambda: threads.append(threading.current_thread().name)
     )
-    worker = InferenceWorker(model, 8, 0.0, 4, 1)
+    worker = InferenceWorker(model, max_batch=8, max_wait_s=0.0, queue_size=4, torch_threads=1)
     worker.start()
     try:
         result = asyncio.run(asyncio.wait_for(worker.submit(_batch()), 30))
@@ -67,3 +70,9 @@ def test_the_inference_thread_flushes_subnormals_before_it_runs_the_model(
     finally:
         worker.stop()
     assert threads == ["citf-inference"]
+
+
+def test_the_settings_are_passed_by_name(model: ExportedModel) -> None:
+    # max_wait_s and the counts beside it would swap silently if passed by position
+    with pytest.raises(TypeError):
+        InferenceWorker(model, 8, 0.0, 4, 1)  # type: ignore[call-arg]
