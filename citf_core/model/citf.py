@@ -10,7 +10,7 @@ from torch import Tensor, nn
 
 from citf_core.model.config import CITFConfig
 from citf_core.model.decoder import MultimodalDecoder
-from citf_core.model.gru_pair import paired_gru
+from citf_core.model.gru_pair import paired_gru, pairing_on
 from citf_core.model.inputs import check_inputs, step_validity, zero_invalid
 from citf_core.model.layers import mlp
 from citf_core.model.leanformer import Leanformer, MeanPoolInteraction
@@ -52,7 +52,6 @@ class CITF(nn.Module):
         # priority (see paired_gru); empty where there is no pair
         width = c.stream_dim
         both = self.gru_q is not None and self.gru_k is not None
-        self.pair_grus = True  # False runs them apart (flops.forward_flops counts them so)
         self.q_columns = list(range(q_streams * width)) if both else []
         self.k_columns = (
             list(range(width)) + [q_streams * width + i for i in range(width)] if both else []
@@ -109,7 +108,9 @@ class CITF(nn.Module):
         l_k: Tensor | None = None
         # on CPU only: its GRU runs step by step; cuDNN's fuses the steps and wants the
         # modules' own flattened weights
-        paired = self.pair_grus and streams[0].device.type == "cpu"
+        paired = streams[0].device.type == "cpu"
+        if not torch.jit.is_scripting():  # an eager model runs them apart in grus_apart()
+            paired = paired and pairing_on()
         if paired and self.gru_q is not None and self.gru_k is not None:
             target = torch.cat([s[:, 0] for s in streams], dim=-1)
             q, k = self.gru_q, self.gru_k

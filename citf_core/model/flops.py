@@ -6,10 +6,10 @@ FlopCounterMode counts the matrix products it dispatches (Linear, matmul, bmm) b
 saw inside a recurrent module is discarded and all recurrent layers are counted from their
 shapes, like attention: a recurrent layer costs 2 * S * T * gates * hidden *
 (input + hidden) (gates: 4 LSTM, 3 GRU), attention 2 * Tq * Tk * (d_qk + d_v) per map.
-Element-wise work (activations, norms) is not counted, as is usual. Modules that run
-two GRUs as one (``pair_grus``, :mod:`citf_core.model.gru_pair`) are counted with them
-apart: the model's FLOPs, not the zero blocks of the pairing. Linear maps the code
-composes into one (``GatedNorm.after_linear``) are counted as run, one product each.
+Element-wise work (activations, norms) is not counted, as is usual. GRUs that run as one
+(:mod:`citf_core.model.gru_pair`) are counted run apart (``grus_apart``): the model's FLOPs,
+not the zero blocks of the pairing. Linear maps the code composes into one
+(``GatedNorm.after_linear``) are counted as run, one product each.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from torch import Tensor, nn
 from torch.nn import functional
 from torch.overrides import TorchFunctionMode
 from torch.utils.flop_counter import FlopCounterMode
+
+from citf_core.model.gru_pair import grus_apart
 
 
 @dataclass(frozen=True)
@@ -78,11 +80,9 @@ def forward_flops(model: nn.Module, inputs: Sequence[Tensor]) -> FlopBreakdown:
         for m in model.modules()
         if isinstance(m, nn.LSTM | nn.GRU)
     ]
-    paired = [m for m in model.modules() if getattr(m, "pair_grus", False)]
-    for m in paired:
-        setattr(m, "pair_grus", False)  # noqa: B010 (mypy: an nn.Module attribute)
     try:
         with (
+            grus_apart(),
             torch.no_grad(),
             FlopCounterMode(display=False) as counter,
             _AttentionCounter() as attn,
@@ -91,8 +91,6 @@ def forward_flops(model: nn.Module, inputs: Sequence[Tensor]) -> FlopBreakdown:
     finally:
         for handle in handles:
             handle.remove()
-        for m in paired:
-            setattr(m, "pair_grus", True)  # noqa: B010
     per_module = counter.get_flop_counts()
     root = type(model).__name__
     seen_in_rnn = sum(

@@ -14,8 +14,31 @@ operations per step), which is what their time is made of at these sizes.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import torch
 from torch import Tensor
+
+_apart = False  # set only by grus_apart()
+
+
+@contextmanager
+def grus_apart() -> Iterator[None]:
+    """Inside the block, eager models run paired GRUs as their two modules (the same
+    numbers), for code that looks at each module: FLOP counting, tests of the pairing.
+    Process-wide, and TorchScript ignores it."""
+    global _apart
+    before, _apart = _apart, True
+    try:
+        yield
+    finally:
+        _apart = before
+
+
+def pairing_on() -> bool:
+    """False inside :func:`grus_apart`."""
+    return not _apart
 
 
 def _per_gate(first: Tensor, second: Tensor, hidden: int) -> Tensor:

@@ -7,6 +7,7 @@ from torch import nn
 
 from citf_core.model import build_model
 from citf_core.model.flops import forward_flops
+from citf_core.model.gru_pair import grus_apart, pairing_on
 from citf_core.model.layers import MultiHeadAttention
 from tests.citf_core.model.conftest import random_batch
 
@@ -43,10 +44,10 @@ def test_paired_grus_are_counted_apart() -> None:
     model = build_model("citf").eval()
     b = random_batch(2, 3)
     x = [b.kinematics, b.safety, b.behaviour, b.agent_mask, b.history_mask]
-    paired = forward_flops(model, x)
-    assert model.pair_grus is True  # counted apart, then left paired as it was found
-    model.pair_grus = False
-    apart = forward_flops(model, x)
-    assert model.pair_grus is False  # and a module found unpaired stays so
-    assert paired == apart
-    assert paired.recurrent > 0 and apart.matmul == paired.matmul
+    flops = forward_flops(model, x)
+    assert pairing_on()  # counted apart, then paired again
+    with grus_apart():
+        apart = forward_flops(model, x)
+        assert not pairing_on()  # and left apart where the caller had them so
+    assert flops == apart and flops.recurrent > 0
+    assert not hasattr(model, "pair_grus")  # the switch is not the model's

@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch import nn
 
-from citf_core.model.gru_pair import paired_gru
+from citf_core.model.gru_pair import grus_apart, paired_gru, pairing_on
 
 # (input width, columns of the first GRU, columns of the second): CITF's full model (L_q
 # reads safety and behaviour, L_k safety and priority), Model A (L_q safety only), and
@@ -96,8 +96,15 @@ def test_citf_with_paired_grus_equals_the_grus_apart(
     x = (b.kinematics, b.safety, b.behaviour, b.agent_mask, b.history_mask)
     with torch.no_grad():
         paired = model(*x)
-        model.pair_grus = False
-        apart = model(*x)
+        with grus_apart():
+            apart = model(*x)
     assert calls == [1]  # the CPU forward took the paired path, and only once
     for got, want in zip(paired, apart, strict=True):
         torch.testing.assert_close(got, want, atol=1e-5, rtol=1e-5)
+
+
+def test_grus_apart_ends_with_its_block_even_when_it_raises() -> None:
+    with pytest.raises(RuntimeError), grus_apart():
+        assert not pairing_on()
+        raise RuntimeError
+    assert pairing_on()
