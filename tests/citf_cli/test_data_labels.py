@@ -10,7 +10,7 @@ import torch
 
 from citf_cli.main import main
 from citf_core.reporting.labels import pick_tracks
-from citf_core.sampling.shards import SampleTensors
+from citf_core.sampling.shards import SampleTensors, SceneTable
 
 
 def test_draws_a_recording(samples_dir: Path, tmp_path: Path) -> None:
@@ -46,5 +46,6 @@ def test_tracks_with_turns_and_lane_changes_come_first() -> None:
     ids = np.array([1, 1, 2, 2, 2, 3])
     lateral = np.array([0, 0, 0, 1, 2, 1])
     tensors = {"vehicle_id": torch.from_numpy(ids), "lateral": torch.from_numpy(lateral)}
-    samples = SampleTensors(tensors, np.full(6, "rec"))
+    no_scenes = SceneTable({}, torch.zeros(0, dtype=torch.long), torch.zeros(0, dtype=torch.long))
+    samples = SampleTensors(tensors, np.full(6, "rec"), no_scenes)
     assert pick_tracks(samples, "rec", 2) == [2, 3]
