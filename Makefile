@@ -169,3 +169,20 @@ cv-baselines: setup
 	for r in citf-real lstm-real; do \
 		$(CV) --recipe configs/cv/$$r.json --out $(RUNS)/cv/$$r > $(RUNS)/cv/$$r.log 2>&1 & \
 	done; wait
+
+# The scene-centric CITF (docs/model.md) under the same protocol, two folds at a time, and
+# its paired comparison with the paper's target-centric CITF (needs cv-baselines' citf-real;
+# 14 min for the five folds on the 2-core machine). cv-sim-data: the simulated traffic of
+# sim-data cut into 250 m scenes, one window per vehicle every 5 s (~12 min, 492K windows),
+# for recipes that pretrain on it (configs/cv/citf-scene-sim-mirror.json).
+.PHONY: cv-scene cv-sim-data
+cv-scene: setup
+	$(CV) --recipe configs/cv/citf-scene-real.json --out $(RUNS)/cv/citf-scene-real --jobs 2 \
+		> $(RUNS)/cv/citf-scene-real.log 2>&1
+	$(CV) --compare $(RUNS)/cv/citf-scene-real $(RUNS)/cv/citf-real \
+		--out $(RUNS)/cv/compare-scene-paper.json
+
+cv-sim-data: setup
+	$(BIN)/citf data samples $(wildcard $(SIM_DATA)/highway-00[0-5]/tracks.parquet) \
+		$(wildcard $(SIM_DATA)/urban-00[0-3]/tracks.parquet) --out $(CV_DATA)/sim \
+		--segment-m 250 --stride 25 --split-by none --no-progress
