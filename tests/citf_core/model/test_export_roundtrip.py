@@ -289,7 +289,7 @@ def test_the_exported_program_predicts_what_torchscript_does(kind: str, tmp_path
 
 def test_a_program_is_loaded_only_where_it_was_exported(tmp_path: Path) -> None:
     out = export_model(build_model("cv"), tmp_path / "cv")
-    with pytest.raises(ValueError, match="no model.pt2"):
+    with pytest.raises(ValueError, match=r"no model\.pt2"):
         load_exported(out, runtime="export")
     with pytest.raises(ValueError, match="runtime must be"):
         load_exported(out, runtime="onnx")
