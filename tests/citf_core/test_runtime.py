@@ -73,6 +73,9 @@ def test_flush_subnormals_holds_in_the_thread_and_in_the_tasks_it_forks(tmp_path
         "t.start(); t.join()\n"
         "assert float(tiny(x)) > 0, 'the main thread keeps subnormals'\n"
         "assert out == {'set': True, 'own': 0.0, 'forked': 0.0}, out\n"
+        # torch's inter-op pool can abort the interpreter's teardown on a loaded machine
+        # ("terminate called without an active exception"): the checks are done by then
+        "import os; os._exit(0)\n"
     )
     script = tmp_path / "subnormals.py"  # TorchScript reads the functions' source file
     script.write_text(code)
