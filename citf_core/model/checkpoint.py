@@ -2,7 +2,7 @@
 
 Format, a ``torch.save`` dict:
     format_version: 1
-    model_kind: "citf" | "lstm" (the physics kinds "cv" | "ca" are accepted too)
+    model_kind: a key of CONFIG_CLASSES ("citf", "citf-scene", "lstm", the physics kinds)
     model_config: the config dataclass as a dict
     state_dict: the module's parameters and buffers (normalisation buffers included)
     normalization: Normalization.to_dict(), or None for the physics baselines
@@ -11,7 +11,7 @@ Format, a ``torch.save`` dict:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,7 @@ from torch import nn
 
 from citf_core.model.normalization import Normalization
 from citf_core.model.registry import (
+    CONFIG_CLASSES,
     build_model,
     model_config,
     model_kind,
@@ -27,13 +28,6 @@ from citf_core.model.registry import (
 )
 
 CHECKPOINT_FORMAT_VERSION = 1
-# Config fields added after checkpoints were first written, with the value that reproduces
-# what those checkpoints computed (the field's default may differ).
-_LEGACY_COMMON = {"mu_scale_m": 1.0, "velocity_prior": False}
-LEGACY_CONFIG_VALUES = {
-    "citf": {**_LEGACY_COMMON, "agent_history": False, "maneuver_history": False},
-    "lstm": _LEGACY_COMMON,
-}
 _REQUIRED = ("format_version", "model_kind", "model_config", "state_dict")
 
 
@@ -88,10 +82,17 @@ def rebuild_model(
     kind: str, config: dict[str, Any], normalization: dict[str, Any] | None
 ) -> nn.Module:
     """The untrained model a checkpoint or manifest records (kind, model config,
-    normalisation statistics), configs from before a field existed read with its old value."""
-    full = {**LEGACY_CONFIG_VALUES.get(kind, {}), **config}
+    normalisation statistics); a record that lacks a field of today's config was written by
+    an older version and is refused (a default would silently build another model)."""
+    if kind in CONFIG_CLASSES:
+        missing = sorted({f.name for f in fields(CONFIG_CLASSES[kind])} - set(config))
+        if missing:
+            raise ValueError(
+                f"model config lacks {missing}: written by an older version; retrain or "
+                "re-export it"
+            )
     stats = None if normalization is None else Normalization.from_dict(normalization)
-    return build_model(kind, full, stats)
+    return build_model(kind, config, stats)
 
 
 def load_checkpoint(path: str | Path) -> Checkpoint:

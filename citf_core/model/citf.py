@@ -65,11 +65,8 @@ class CITF(nn.Module):
         """Raw and standardised kinematics (B, N, H, 6) -> eq. 30's LSTM inputs
         (B, N, H, 12 or 18): [h_bar_i (standardised p, v, a) ‖] S_i ‖ P_i0, zero at
         unobserved steps."""
-        if self.normalizer.legacy_priority:  # statistics fit before priority_scale existed
-            pooled = priority_inputs(standardised, valid, self.relative_priority)
-        else:
-            raw = priority_inputs(kinematics, valid, self.relative_priority)
-            pooled = self.normalizer.priority(raw, self.relative_priority)
+        raw = priority_inputs(kinematics, valid, self.relative_priority)
+        pooled = self.normalizer.priority(raw, self.relative_priority)
         if self.agent_history:
             pooled = torch.cat([standardised, pooled], dim=-1)
         return zero_invalid(pooled, valid)

@@ -14,12 +14,10 @@ Behaviour transform: log1p (all 18 criteria are non-negative; BTI/BCI divide by 
     dt^2, so raw values span orders of magnitude).
 Kinematics: no transform.
 Priority inputs (S_i and P_i0 of eqs. 28-29, built from *raw* kinematics): divided by their
-    root mean square over observed entries, without a shift, so that "unobserved" stays 0.
-    Differences of standardised kinematics (the earlier reading) put the target's speed
-    and speed changes at ~0.1 and ~0.04 units, too faint to learn maneuvers from in a short
-    budget; RMS scaling puts them near 1. ``priority_scale`` holds 18 values: S (6), P
-    relative to the target (6), P absolute (6, ablation Model C). Statistics written before
-    it existed have none, and the model then runs the earlier reading (``legacy_priority``).
+    root mean square over observed entries, without a shift, so that "unobserved" stays 0:
+    differences of standardised kinematics would put the target's speed changes far below
+    1, too faint to learn maneuvers from; RMS scaling puts them near 1. ``priority_scale``
+    holds 18 values: S (6), P relative to the target (6), P absolute (6, ablation Model C).
 """
 
 # No `from __future__ import annotations` here: TorchScript reads the buffer annotations
@@ -60,7 +58,7 @@ class Normalization:
     behaviour_mean: tuple[float, ...] = (0.0,) * N_BEHAVIOUR
     behaviour_std: tuple[float, ...] = (1.0,) * N_BEHAVIOUR
     ttc_max_s: float = 10.0
-    priority_scale: tuple[float, ...] = ()  # () = legacy (see module doc)
+    priority_scale: tuple[float, ...] = (1.0,) * 18  # N_PRIORITY_SCALE (see module doc)
 
     def __post_init__(self) -> None:
         sizes = {"kinematics": N_KINEMATICS, "safety": N_SAFETY, "behaviour": N_BEHAVIOUR}
@@ -76,9 +74,9 @@ class Normalization:
         if self.ttc_max_s <= 0:
             raise ValueError("ttc_max_s must be positive")
         scale = self.priority_scale
-        if scale and len(scale) != N_PRIORITY_SCALE:
+        if len(scale) != N_PRIORITY_SCALE:
             raise ValueError(f"priority_scale needs {N_PRIORITY_SCALE} values, got {len(scale)}")
-        if scale and not all(math.isfinite(v) and v > 0 for v in scale):
+        if not all(math.isfinite(v) and v > 0 for v in scale):
             raise ValueError("priority_scale must be positive and finite")
 
     def to_dict(self) -> dict[str, Any]:
@@ -147,8 +145,7 @@ class InputNormalizer(nn.Module):
     def __init__(self, stats: Normalization) -> None:
         super().__init__()
         self.ttc_max_s = float(stats.ttc_max_s)
-        self.legacy_priority = not stats.priority_scale
-        scale = stats.priority_scale or (1.0,) * N_PRIORITY_SCALE
+        scale = stats.priority_scale
         self.register_buffer("priority_scale", torch.tensor(scale, dtype=torch.float32))
         for group in ("kinematics", "safety", "behaviour"):
             for kind in ("mean", "std"):
@@ -188,5 +185,5 @@ class InputNormalizer(nn.Module):
             for g in ("kinematics", "safety", "behaviour")
             for k in ("mean", "std")
         }
-        scale = () if self.legacy_priority else tuple(self.priority_scale.tolist())
+        scale = tuple(self.priority_scale.tolist())
         return Normalization(**values, ttc_max_s=self.ttc_max_s, priority_scale=scale)

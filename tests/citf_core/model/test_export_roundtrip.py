@@ -225,28 +225,14 @@ def test_checkpoint_with_mismatched_weights_is_refused(tmp_path: Path) -> None:
         load_checkpoint(path)
 
 
-def test_checkpoint_from_before_mu_scale_keeps_unscaled_means(tmp_path: Path) -> None:
+@pytest.mark.parametrize("field", ["mu_scale_m", "agent_history", "maneuver_history"])
+def test_a_checkpoint_from_before_a_config_field_is_refused(field: str, tmp_path: Path) -> None:
     path = save_checkpoint(tmp_path / "c.pt", CITF(CITFConfig()))
-    payload = torch.load(path, weights_only=True)
-    del payload["model_config"]["mu_scale_m"]
-    torch.save(payload, path)
-    assert load_checkpoint(path).model.config.mu_scale_m == 1.0
-
-
-@pytest.mark.parametrize("field", ["agent_history", "maneuver_history"])
-def test_checkpoint_from_before_an_input_switch_rebuilds_its_network(
-    field: str, tmp_path: Path, make_batch
-) -> None:
-    model = CITF(CITFConfig(**{field: False})).eval()
-    path = save_checkpoint(tmp_path / "c.pt", model)
     payload = torch.load(path, weights_only=True)
     del payload["model_config"][field]
     torch.save(payload, path)
-    loaded = load_checkpoint(path).model
-    assert getattr(loaded.config, field) is False
-    batch = make_batch(batch=2, agents=3)
-    with torch.no_grad():
-        assert _close(predict(model, batch), predict(loaded, batch), tol=1e-7)
+    with pytest.raises(ValueError, match=f"lacks \\['{field}'\\]"):
+        load_checkpoint(path)
 
 
 def test_the_loader_refuses_a_model_of_another_input_form(tmp_path: Path) -> None:
@@ -293,3 +279,12 @@ def test_a_program_is_loaded_only_where_it_was_exported(tmp_path: Path) -> None:
         load_exported(out, runtime="export")
     with pytest.raises(ValueError, match="runtime must be"):
         load_exported(out, runtime="onnx")
+
+
+def test_a_record_from_an_older_config_is_refused_not_guessed() -> None:
+    from citf_core.model import rebuild_model
+
+    config = CITFConfig().to_dict()
+    del config["velocity_prior"]  # a field added after the record was written
+    with pytest.raises(ValueError, match=r"lacks \['velocity_prior'\]: written by an older"):
+        rebuild_model("citf", config, None)

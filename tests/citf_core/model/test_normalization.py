@@ -80,7 +80,6 @@ def test_priority_scales_bring_differences_and_offsets_to_unit_rms() -> None:
     )
     assert len(stats.priority_scale) == 18
     norm = InputNormalizer(stats)
-    assert not norm.legacy_priority
     for relative in (True, False):
         pooled = norm.priority(priority_inputs(kin, valid, relative), relative)
         s_ok = valid[:, :, 1:] & valid[:, :, :-1]
@@ -91,10 +90,12 @@ def test_priority_scales_bring_differences_and_offsets_to_unit_rms() -> None:
         assert torch.allclose(p.pow(2).mean(dim=0).sqrt(), torch.ones(6), atol=1e-3)
 
 
-def test_statistics_without_priority_scale_run_the_legacy_reading() -> None:
-    legacy = Normalization()
-    assert InputNormalizer(legacy).legacy_priority
-    assert InputNormalizer(legacy).stats() == legacy
+def test_priority_scales_are_18_positive_values_and_round_trip() -> None:
+    identity = Normalization()
+    assert identity.priority_scale == (1.0,) * 18
+    assert InputNormalizer(identity).stats() == identity
+    with pytest.raises(ValueError, match="priority_scale needs 18"):
+        Normalization(priority_scale=())
     with pytest.raises(ValueError, match="priority_scale needs 18"):
         Normalization(priority_scale=(1.0,) * 12)
     with pytest.raises(ValueError, match="positive"):
