@@ -5,7 +5,10 @@ No web imports: the HTTP route and the WebSocket both call :meth:`Predictor.pred
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import time
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -40,6 +43,45 @@ class ModelIdentity:
     version: str
 
 
+@dataclass(frozen=True)
+class _Step:
+    """A request's session step: the session after it, the ids whose track restarted, the
+    kept session as it was before (None for a new one), the reuse key, the last forward
+    pass to reuse (None: run the model) and the targets' inputs."""
+
+    session: Session
+    restarted: set[object]
+    before: SessionState | None
+    key: ReuseKey | None
+    hit: Reusable | None
+    inputs: TargetInputs
+
+
+class SessionLocks:
+    """One asyncio.Lock per session id while requests of it are in flight (event loop
+    only), so that one session's snapshots are applied in the order they arrive."""
+
+    def __init__(self) -> None:
+        self._locks: dict[str, tuple[asyncio.Lock, int]] = {}
+
+    @contextlib.asynccontextmanager
+    async def hold(self, session_id: str) -> AsyncIterator[None]:
+        lock, users = self._locks.get(session_id, (asyncio.Lock(), 0))
+        self._locks[session_id] = (lock, users + 1)
+        try:
+            async with lock:
+                yield
+        finally:
+            lock, users = self._locks[session_id]
+            if users == 1:
+                del self._locks[session_id]
+            else:
+                self._locks[session_id] = (lock, users - 1)
+
+    def __len__(self) -> int:
+        return len(self._locks)
+
+
 class Predictor:
     """Turns one request into one response dict (the PredictResponse schema)."""
 
@@ -60,33 +102,44 @@ class Predictor:
         self.worker = worker
         self.metrics = metrics
         self.max_history_points = max_history_points
+        self._locks = SessionLocks()
 
     async def predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
-        """Advance the session (or a throwaway one) and predict the ready targets."""
-        started = time.perf_counter()
+        """Advance the session (or a throwaway one) and predict the ready targets.
+
+        The feature work and the rendering run in a worker thread, so a large request
+        never stalls the event loop (health checks, other sessions); requests of one
+        session run one after the other."""
         modes = len(self.model.mode_names)
         if request.max_paths is not None and request.max_paths > modes:
             raise InputError("max_paths", f"the model predicts {modes} paths per object")
-        snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
-        wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
-        session, restarted, before = self._advance(request, snapshot, session_id, wanted)
-        key = session.reuse_key(wanted) if session_id is not None else None
-        hit = session.reusable if key is not None else None
-        if hit is not None and hit.key == key:
-            inputs = replace(hit.inputs, offset_s=tick_offset_s(session, snapshot))
-            features_s = time.perf_counter() - started
-            result = self._reused(hit)
+        if session_id is None:
+            return await self._predict(request, None)
+        async with self._locks.hold(session_id):
+            return await self._predict(request, session_id)
+
+    async def _predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
+        started = time.perf_counter()
+        step = await asyncio.to_thread(self._step, request, session_id)
+        inputs, session = step.inputs, step.session
+        features_s = time.perf_counter() - started
+        if step.hit is not None:
+            result = self._reused(step.hit)
         else:
-            inputs = target_inputs(session, snapshot, wanted)
-            features_s = time.perf_counter() - started
             try:
-                result = await self._infer(inputs, session, key)
+                result = await self._infer(inputs, session, step.key)
             except InputError:
-                self._take_back(session_id, session, before)
+                self._take_back(session_id, session, step.before)
                 raise
         self.metrics.feature_seconds.observe(features_s)
-        objects = build_objects(
-            inputs, result, restarted, self.model.mode_names, self.config, request.max_paths
+        objects = await asyncio.to_thread(
+            build_objects,
+            inputs,
+            result,
+            step.restarted,
+            self.model.mode_names,
+            self.config,
+            request.max_paths,
         )
         self.metrics.predictions.inc(inputs.size)
         queue_s = result.queue_s if result else 0.0
@@ -104,6 +157,22 @@ class Predictor:
                 "total_ms": 1e3 * (time.perf_counter() - started),
             },
         }
+
+    def _step(self, request: PredictRequest, session_id: str | None) -> _Step:
+        """The session advanced by the request's snapshot and the model inputs of its
+        targets (or the last forward pass to reuse); in a worker thread, holding the
+        store's lock while the session changes (the session routes read it)."""
+        snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
+        wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
+        with self.store.lock:
+            session, restarted, before = self._advance(request, snapshot, session_id, wanted)
+            key = session.reuse_key(wanted) if session_id is not None else None
+            hit = session.reusable if key is not None else None
+            if hit is not None and hit.key == key:
+                inputs = replace(hit.inputs, offset_s=tick_offset_s(session, snapshot))
+                return _Step(session, restarted, before, key, hit, inputs)
+            inputs = target_inputs(session, snapshot, wanted)
+        return _Step(session, restarted, before, key, None, inputs)
 
     def _reused(self, hit: Reusable) -> InferenceResult | None:
         """A snapshot between two 5 Hz ticks, for the same targets: the session's grid data,
