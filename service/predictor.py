@@ -9,6 +9,7 @@ import asyncio
 import contextlib
 import time
 from collections.abc import AsyncIterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -103,12 +104,14 @@ class Predictor:
         self.metrics = metrics
         self.max_history_points = max_history_points
         self._locks = SessionLocks()
+        # one thread: session steps of different sessions would only contend for the GIL
+        self._steps = ThreadPoolExecutor(max_workers=1, thread_name_prefix="citf-steps")
 
     async def predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
         """Advance the session (or a throwaway one) and predict the ready targets.
 
-        The feature work and the rendering run in a worker thread, so a large request
-        never stalls the event loop (health checks, other sessions); requests of one
+        The feature work and the rendering run in one worker thread, so a large request
+        never stalls the event loop (health checks, other requests' I/O); requests of one
         session run one after the other."""
         modes = len(self.model.mode_names)
         if request.max_paths is not None and request.max_paths > modes:
@@ -120,7 +123,8 @@ class Predictor:
 
     async def _predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
         started = time.perf_counter()
-        step = await asyncio.to_thread(self._step, request, session_id)
+        loop = asyncio.get_running_loop()
+        step = await loop.run_in_executor(self._steps, self._step, request, session_id)
         inputs, session = step.inputs, step.session
         features_s = time.perf_counter() - started
         if step.hit is not None:
@@ -132,7 +136,8 @@ class Predictor:
                 self._take_back(session_id, session, step.before)
                 raise
         self.metrics.feature_seconds.observe(features_s)
-        objects = await asyncio.to_thread(
+        objects = await loop.run_in_executor(
+            self._steps,
             build_objects,
             inputs,
             result,
