@@ -37,81 +37,40 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model, end to end (about 55 min on the 2-core CPU machine: 3 min of
-# SUMO, 3 min of samples, then CITF and the LSTM baseline side by side, one thread and one
-# core each, in two recipes: "mixed" = 3 epochs on SUMO + US-101 (~13 min) then 8 min of
-# fine-tuning on US-101; "real" = 8 min on US-101 alone, seeds 0, 1, 2; two runs at a
-# time, so every time-budgeted run has a core to itself). Each model ships the candidate
-# with the best validation ADE (US-101 scenes $(VAL_GROUPS)); docs/results.md says what
-# its single-split numbers were worth.
-# The validation scenes are the ones `citf data val-groups` picks by maneuver mix (labels
-# only; docs/data.md): a split by scene number alone (13, 14) held 27 speed changes in
-# 4,118 windows, so it selected checkpoints for steady traffic.
+# The shipped default model (~12 min after make cv-data on the 2-core CPU machine): the
+# recipe that the cross-validation chose (configs/cv/citf-scene-real-mirror.json, the
+# scene-centric CITF on both domains' real scenes with their mirrored copies, 4 epochs;
+# docs/results.md), trained on every fold, its last checkpoint exported.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-VAL_GROUPS := 3,6,12
-TRAIN_DATA := $(DATA)/samples-sumo30 $(DATA)/samples-us101 $(DATA)/samples-us101
-TRAIN_ARGS := --val-data $(DATA)/samples-us101 --epochs 3 --threads 1 --seed 0 --force
-TUNE_ARGS := --force --data $(DATA)/samples-us101 --val-data $(DATA)/samples-us101 \
-	--config configs/finetune-us101.json --time-budget-min 8 --threads 1 --seed 0
-CANDIDATES := ft us101 us101-s1 us101-s2
-BEST_OF = $(BIN)/python -c "import json,sys; r=sys.argv[1:]; \
-	print(min(r, key=lambda d: json.load(open(d + '/summary.json'))['best_val']['ade_m']))"
+DEFAULT_RECIPE := configs/cv/citf-scene-real-mirror.json
+DEFAULT_RUN := $(RUNS)/cv/citf-scene-real-mirror
 
-.PHONY: default-model default-data train-default
-default-data: setup
-	$(BIN)/citf data sumo --out $(RUNS)/sumo_30min --minutes 30 --seed 7 --noise-m 0.1 --no-progress
-	$(BIN)/citf data samples $(RUNS)/sumo_30min/tracks.parquet --out $(DATA)/samples-sumo30 \
-		--segment-m 250 --stride 25 --no-progress
+.PHONY: default-model train-default us101-split-data
+default-model: cv-data
+	$(MAKE) train-default
+
+# The training part of default-model alone, on data that cv-data made.
+train-default: setup
+	$(BIN)/citf cv --protocol configs/cv/protocol.json --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --final --threads 2
+	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force
+
+# US-101 split by scene number (validation 3, 6, 12; test 15, 16) for the single-split
+# experiments below, which predate the cross-validated protocol.
+VAL_GROUPS := 3,6,12
+us101-split-data: setup
 	$(BIN)/citf data convert --format commonroad $(US101) --out $(DATA)/us101.parquet --no-progress
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101 --stride 1 \
 		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
 		--no-progress
 
-default-model: default-data
-	$(MAKE) train-default
-
-# The training part of default-model alone, on data that default-data made.
-train-default: setup
-	for m in citf lstm; do \
-		$(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --model $$m --out $(RUNS)/$$m-default & \
-	done; wait
-	for m in citf lstm; do \
-		$(BIN)/citf train $(TUNE_ARGS) --model $$m --init $(RUNS)/$$m-default/last.pt \
-			--out $(RUNS)/$$m-ft & \
-	done; wait
-	for m in citf lstm; do \
-		$(BIN)/citf train $(TUNE_ARGS) --model $$m --out $(RUNS)/$$m-us101 & \
-	done; wait
-	for s in 1 2; do \
-		for m in citf lstm; do \
-			$(BIN)/citf train $(TUNE_ARGS) --model $$m --seed $$s --out $(RUNS)/$$m-us101-s$$s & \
-		done; wait; \
-	done
-	$(BIN)/citf export $$($(BEST_OF) $(addprefix $(RUNS)/citf-,$(CANDIDATES)))/best.pt \
-		--out models/citf-default --force
-	cp $$($(BEST_OF) $(addprefix $(RUNS)/lstm-,$(CANDIDATES)))/best.pt $(RUNS)/lstm-final.pt
-
-# Seed 1 of the mixed recipe for both models (~22 min): is the shipped result one lucky
-# seed? Not candidates; scored on the old test scenes 15 and 16.
-.PHONY: seed-check
-seed-check: setup
-	for m in citf lstm; do \
-		( $(BIN)/citf train --data $(TRAIN_DATA) $(TRAIN_ARGS) --seed 1 --model $$m \
-			--out $(RUNS)/$$m-default-s1 && \
-		$(BIN)/citf train $(TUNE_ARGS) --seed 1 --model $$m \
-			--init $(RUNS)/$$m-default-s1/last.pt --out $(RUNS)/$$m-ft-s1 ) & \
-	done; wait
-	for r in citf-default-s1 citf-ft-s1 lstm-default-s1 lstm-ft-s1; do \
-		$(BIN)/citf evaluate --model $(RUNS)/$$r/best.pt $(TEST_DATA) --json $(RUNS)/eval/$$r.json; \
-	done
-
 # The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
 # one small budget for every run (4 min, one thread, US-101 training scenes only).
 ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 4 --threads 1 --seed 0 --force
 .PHONY: ablations
-ablations: setup
+ablations: us101-split-data
 	for v in A B C D E F; do \
 		$(BIN)/citf train --data $(DATA)/samples-us101 $(ABLATION_ARGS) --ablation $$v \
 			--out $(RUNS)/ablation-$$v > $(RUNS)/ablation-$$v.log 2>&1 & \
@@ -122,12 +81,14 @@ ablations: setup
 		--fraction 0.25 --no-progress
 	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
 
-# The runs docs/results.md shows (the cross-validated baselines, and the shipped model
-# scored as it is: only its urban row is held out), then the page.
-TEST_DATA := --data $(DATA)/samples-us101 --split test
+# The runs docs/results.md shows (the cross-validated baselines and scene-centric recipes;
+# the shipped model is the default recipe trained on every fold, so its held-out numbers
+# are that recipe's), then the page.
 .PHONY: results
-results: cv-baselines
-	$(CV) --recipe models/citf-default --out $(RUNS)/cv/shipped
+results: cv-baselines cv-scene cv-sim-data
+	$(CV) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) --jobs 2
+	$(CV) --recipe configs/cv/citf-scene-sim-mirror.json --out $(RUNS)/cv/citf-scene-sim-mirror \
+		--jobs 2
 	$(BIN)/citf report --spec docs/results.spec.json
 
 # Simulated training traffic: 4 h of highway and 2 h of urban arterial in 15-minute
