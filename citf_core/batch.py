@@ -13,6 +13,7 @@ mapped back to the world frame.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Any
 
 import torch
 
@@ -99,9 +100,13 @@ class Batch:
 
     def to(self, device: torch.device | str) -> Batch:
         """The same batch with every tensor moved to ``device``."""
-        moved = {
-            f.name: (v.to(device) if isinstance(v, torch.Tensor) else v)
-            for f in fields(self)
-            for v in [getattr(self, f.name)]
-        }
-        return Batch(**moved)
+        return Batch(**tensors_moved(self, device))
+
+
+def tensors_moved(batch: Any, device: torch.device | str) -> dict[str, Any]:
+    """The fields of a batch dataclass, every tensor moved to ``device`` (None kept)."""
+    return {
+        f.name: (v.to(device) if isinstance(v, torch.Tensor) else v)
+        for f in fields(batch)
+        for v in [getattr(batch, f.name)]
+    }

@@ -16,7 +16,7 @@ from dataclasses import dataclass, fields
 
 import torch
 
-from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY
+from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY, tensors_moved
 
 # The fields a scene-centric model reads, in the order of its ``forward``.
 SCENE_INPUT_FIELDS = (
@@ -93,12 +93,7 @@ class SceneBatch:
 
     def to(self, device: torch.device | str) -> SceneBatch:
         """The same batch with every tensor moved to ``device``."""
-        moved = {
-            f.name: (v.to(device) if isinstance(v, torch.Tensor) else v)
-            for f in fields(self)
-            for v in [getattr(self, f.name)]
-        }
-        return SceneBatch(**moved)
+        return SceneBatch(**tensors_moved(self, device))
 
 
 def concat_scenes(scenes: list[SceneBatch]) -> SceneBatch:

@@ -18,6 +18,18 @@ from torch import Tensor, nn
 Outputs = tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]
 
 
+def concat_outputs(outs: list[Outputs]) -> Outputs:
+    """The six PredictionTensors outputs of row chunks, concatenated in order."""
+    return (
+        torch.cat([o[0] for o in outs]),
+        torch.cat([o[1] for o in outs]),
+        torch.cat([o[2] for o in outs]),
+        torch.cat([o[3] for o in outs]),
+        torch.cat([o[4] for o in outs]),
+        torch.cat([o[5] for o in outs]),
+    )
+
+
 class RowSplit(nn.Module):
     """model(kinematics, safety, behaviour, agent_mask, history_mask) over row chunks of
     at least ``min_rows`` targets, ``parts`` at most, in parallel; B < 2 * min_rows runs
@@ -68,15 +80,7 @@ class RowSplit(nn.Module):
             agent_mask[:chunk],
             history_mask[:chunk],
         )
-        outs = [first] + [torch.jit.wait(f) for f in futures]
-        return (
-            torch.cat([o[0] for o in outs]),
-            torch.cat([o[1] for o in outs]),
-            torch.cat([o[2] for o in outs]),
-            torch.cat([o[3] for o in outs]),
-            torch.cat([o[4] for o in outs]),
-            torch.cat([o[5] for o in outs]),
-        )
+        return concat_outputs([first] + [torch.jit.wait(f) for f in futures])
 
 
 def row_split(module: nn.Module, parts: int, min_rows: int = 4) -> torch.jit.ScriptModule:
@@ -132,14 +136,7 @@ class SceneSplit(nn.Module):
         for start in range(chunk, b, chunk):
             futures.append(torch.jit.fork(self._run, *scene, targets[start : start + chunk]))
         outs = [self._run(*scene, targets[:chunk])] + [torch.jit.wait(f) for f in futures]
-        return (
-            torch.cat([o[0] for o in outs]),
-            torch.cat([o[1] for o in outs]),
-            torch.cat([o[2] for o in outs]),
-            torch.cat([o[3] for o in outs]),
-            torch.cat([o[4] for o in outs]),
-            torch.cat([o[5] for o in outs]),
-        )
+        return concat_outputs(outs)
 
 
 def scene_split(module: nn.Module, parts: int, min_rows: int = 4) -> torch.jit.ScriptModule:
