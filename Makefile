@@ -40,7 +40,8 @@ clean:
 # The shipped default model (~12 min after make cv-data on the 2-core CPU machine): the
 # recipe that the cross-validation chose (configs/cv/citf-scene-real-mirror.json, the
 # scene-centric CITF on both domains' real scenes with their mirrored copies, 4 epochs;
-# docs/results.md), trained on every fold, its last checkpoint exported.
+# docs/results.md), trained on every fold, its last checkpoint exported with the recipe's
+# held-out metrics in the manifest (the final run has no held-out data of its own).
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
@@ -55,7 +56,8 @@ default-model: cv-data
 train-default: setup
 	$(BIN)/citf cv --protocol configs/cv/protocol.json --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
-	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force
+	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
+		--cv-report $(DEFAULT_RUN)/cv.json
 
 # US-101 split by scene number (validation 3, 6, 12; test 15, 16) for the single-split
 # experiments below, which predate the cross-validated protocol.

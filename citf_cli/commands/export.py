@@ -43,6 +43,12 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--program", action="store_true", help="also write model.pt2 (torch.export), see docs"
     )
+    p.add_argument(
+        "--cv-report",
+        type=Path,
+        help="a citf cv report (cv.json) of the model's recipe: its held-out metrics go into "
+        "the manifest instead of the checkpoint's own validation",
+    )
     p.set_defaults(handler=run)
 
 
@@ -69,6 +75,25 @@ def _untrained(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     return build_model(args.kind, config), summary
 
 
+def _cross_validated(path: Path) -> dict[str, Any]:
+    """The held-out part of a cv.json: per domain the metrics with intervals, the ratios
+    to constant velocity and the points per horizon, and the recipe they judge."""
+    import json
+
+    try:
+        report = json.loads(path.read_text())
+        domains = {
+            name: {k: d[k] for k in ("metrics", "ratio_to_cv", "points_at_horizon", "windows")}
+            for name, d in report["domains"].items()
+        }
+        recipe = report["recipe"]["name"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise CliError(f"--cv-report {path}: not a citf cv report ({one_line(exc)})") from exc
+    if not report.get("complete"):
+        raise CliError(f"--cv-report {path}: covers only some folds; give a complete run")
+    return {"cross_validated": {"recipe": recipe, "domains": domains}}
+
+
 def run(args: argparse.Namespace) -> int:
     """Handler: build or load the model, export it, print where it went."""
     from citf_core.model import count_parameters, export_model, load_checkpoint
@@ -86,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise CliError(str(exc)) from exc
         model, summary, metrics = ckpt.model, ckpt.training_summary, ckpt.metrics or None
+    if args.cv_report is not None:
+        metrics = _cross_validated(args.cv_report)
     try:
         out = export_model(
             model,

@@ -68,3 +68,44 @@ def test_existing_export_needs_force(tmp_path: Path, capsys) -> None:
     assert main(["export", "--untrained", "--kind", "ca", "--out", out]) == 2
     assert "--force" in capsys.readouterr().err
     assert main(["export", "--untrained", "--kind", "ca", "--out", out, "--force"]) == 0
+
+
+def _cv_report(path: Path, complete: bool = True) -> Path:
+    entry = {"value": 1.0, "ci": [0.9, 1.1]}
+    domain = {
+        "metrics": {"ade_m": entry},
+        "ratio_to_cv": {"ade_m": entry},
+        "points_at_horizon": {"1": 10},
+        "windows": 12,
+        "per_fold": [],
+    }
+    report = {"recipe": {"name": "r"}, "complete": complete, "domains": {"urban": domain}}
+    path.write_text(json.dumps(report))
+    return path
+
+
+def test_a_cross_validated_report_replaces_the_checkpoints_metrics(tmp_path: Path) -> None:
+    ckpt = save_checkpoint(tmp_path / "c.pt", CITF(CITFConfig()), metrics={"ade_m": 0.1})
+    out = tmp_path / "m"
+    report = _cv_report(tmp_path / "cv.json")
+    assert main(["export", str(ckpt), "--out", str(out), "--cv-report", str(report)]) == 0
+    metrics = load_exported(out).manifest["metrics"]["cross_validated"]
+    assert metrics["recipe"] == "r" and metrics["domains"]["urban"]["windows"] == 12
+    assert "per_fold" not in metrics["domains"]["urban"]
+
+
+@pytest.mark.parametrize(
+    ("content", "message"), [("{}", "not a citf cv report"), (None, "only some folds")]
+)
+def test_a_bad_cv_report_is_one_line(tmp_path: Path, capsys, content, message) -> None:
+    ckpt = save_checkpoint(tmp_path / "c.pt", CITF(CITFConfig()))
+    report = tmp_path / "cv.json"
+    if content is None:
+        _cv_report(report, complete=False)
+    else:
+        report.write_text(content)
+    args = ["export", str(ckpt), "--out", str(tmp_path / "m"), "--cv-report", str(report)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "m" / "manifest.json").exists()
