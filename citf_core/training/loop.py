@@ -125,7 +125,21 @@ class Trainer:
             if improved:
                 best_metrics = metrics
             self._save(train_loss, metrics, improved)
+            self._report(train_loss, metrics, improved)
         return best_metrics or self._best_from_disk()
+
+    def _report(self, train_loss: float, metrics: dict[str, Any], improved: bool) -> None:
+        """One line per epoch on stderr: what metrics.csv records, readable in a log."""
+        if not self.world.is_main:
+            return
+        rmse = metrics.get("rmse_m", {}).get("5", float("nan"))
+        print(
+            f"epoch {self.epoch}/{self.cfg.epochs}: train loss {train_loss:.3f}, "
+            f"val ADE {metrics['ade_m']:.3f} m, RMSE 5 s {rmse:.2f} m"
+            f"{' (best)' if improved else ''}, {self.elapsed_s:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def _out_of_time(self, start: float) -> bool:
         budget = self.cfg.time_budget_s

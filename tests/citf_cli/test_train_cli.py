@@ -50,13 +50,19 @@ def test_train_then_fine_tune_then_evaluate(samples_dir: Path, tmp_path: Path) -
     assert result["samples"] > 0 and set(result["rmse_m"]) == {"1", "2", "3", "4", "5"}
 
 
-def test_the_scene_model_trains_exports_and_evaluates(samples_dir: Path, tmp_path: Path) -> None:
+def test_the_scene_model_trains_exports_and_evaluates(
+    samples_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     run, exported, out = tmp_path / "run", tmp_path / "model", tmp_path / "eval.json"
     config = _config(tmp_path)
     args = ["train", "--data", str(samples_dir), "--threads", "1", "--epochs", "2"]
     assert main([*args, "--model", "citf-scene", "--config", str(config), "--out", str(run)]) == 0
     rows = (run / "metrics.csv").read_text().splitlines()[1:]
     assert len(rows) == 2 and all("nan" not in r for r in rows)
+    err = capsys.readouterr().err.splitlines()
+    epochs = [line for line in err if "train loss" in line]  # not the progress bar's lines
+    assert [line.split(":")[0] for line in epochs] == ["epoch 1/2", "epoch 2/2"]
+    assert all("val ADE" in line and "RMSE 5 s" in line for line in epochs)
     assert main(["export", str(run / "best.pt"), "--out", str(exported)]) == 0
     manifest = json.loads((exported / "manifest.json").read_text())
     assert manifest["model_kind"] == "citf-scene" and manifest["input_form"] == "scene"
