@@ -32,9 +32,8 @@ class CITF(nn.Module):
         self.agent_history = config.agent_history
         self.normalizer = InputNormalizer(normalization or Normalization())
         c = config
-        self.safety = SafetyAssessment(c) if c.use_safety else None
+        self._build_form_modules(c)
         self.behaviour = BehaviourProfiling(c) if c.use_behaviour else None
-        self.priority = PriorityEncoder(c)
         self.embed_safety = mlp(c.encoder_dim, c.stream_dim) if c.use_safety else None
         self.embed_behaviour = mlp(c.encoder_dim, c.stream_dim) if c.use_behaviour else None
         self.embed_priority = mlp(c.encoder_dim, c.stream_dim)
@@ -56,10 +55,16 @@ class CITF(nn.Module):
         self.k_columns = (
             list(range(width)) + [q_streams * width + i for i in range(width)] if both else []
         )
-        self.leanformer = Leanformer(c) if lean else None
         self.pool = None if lean else MeanPoolInteraction(c)
         self.decoder = MultimodalDecoder(c)
         self.prior = VelocityPrior(c.future_steps, c.dt_s) if c.velocity_prior else None
+
+    def _build_form_modules(self, c: CITFConfig) -> None:
+        """The modules that depend on the input form: here those of the target-centric
+        windows (the scene-centric subclass builds its own)."""
+        self.safety = SafetyAssessment(c) if c.use_safety else None
+        self.priority = PriorityEncoder(c)
+        self.leanformer = Leanformer(c) if c.use_interaction else None
 
     def _priority_inputs(self, kinematics: Tensor, standardised: Tensor, valid: Tensor) -> Tensor:
         """Raw and standardised kinematics (B, N, H, 6) -> eq. 30's LSTM inputs

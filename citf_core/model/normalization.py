@@ -92,7 +92,7 @@ class Normalization:
         return cls(**values)
 
 
-def _masked_stats(values: Tensor, valid: Tensor) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def masked_stats(values: Tensor, valid: Tensor) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """values (..., C), valid (...) bool -> per-channel mean and std over valid entries."""
     flat = values.reshape(-1, values.shape[-1])[valid.reshape(-1)].double()
     if flat.shape[0] < 2:
@@ -101,7 +101,7 @@ def _masked_stats(values: Tensor, valid: Tensor) -> tuple[tuple[float, ...], tup
     return tuple(flat.mean(dim=0).tolist()), tuple(std.tolist())
 
 
-def _masked_rms(values: Tensor, valid: Tensor) -> tuple[float, ...]:
+def masked_rms(values: Tensor, valid: Tensor) -> tuple[float, ...]:
     """values (..., C), valid (...) bool -> per-channel root mean square (floored); 1.0
     where nothing is observed (e.g. no sample has a neighbour: those inputs stay 0)."""
     flat = values.reshape(-1, values.shape[-1])[valid.reshape(-1)].double()
@@ -114,19 +114,19 @@ def priority_scales(kinematics: Tensor, valid: Tensor) -> tuple[float, ...]:
     """RMS of S (first differences), P relative and P absolute over observed entries:
     raw kinematics (B, N, H, 6), valid (B, N, H) -> 18 floats (see module doc)."""
     step_ok = valid[:, :, 1:] & valid[:, :, :-1]
-    s = _masked_rms(kinematics[:, :, 1:] - kinematics[:, :, :-1], step_ok)
+    s = masked_rms(kinematics[:, :, 1:] - kinematics[:, :, :-1], step_ok)
     pair_ok = (valid & valid[:, :1])[:, 1:]  # the target's own P is 0 by definition
-    p_rel = _masked_rms(kinematics[:, 1:] - kinematics[:, :1], pair_ok)
-    return s + p_rel + _masked_rms(kinematics, valid)
+    p_rel = masked_rms(kinematics[:, 1:] - kinematics[:, :1], pair_ok)
+    return s + p_rel + masked_rms(kinematics, valid)
 
 
 def fit_normalization(
     kinematics: Tensor, safety: Tensor, behaviour: Tensor, valid: Tensor, ttc_max_s: float
 ) -> "Normalization":
     """Statistics over the observed steps: inputs (B, N, H, C), valid (B, N, H) bool."""
-    k_mean, k_std = _masked_stats(kinematics, valid)
-    s_mean, s_std = _masked_stats(transform_safety(safety, ttc_max_s), valid)
-    b_mean, b_std = _masked_stats(transform_behaviour(behaviour), valid)
+    k_mean, k_std = masked_stats(kinematics, valid)
+    s_mean, s_std = masked_stats(transform_safety(safety, ttc_max_s), valid)
+    b_mean, b_std = masked_stats(transform_behaviour(behaviour), valid)
     scale = priority_scales(kinematics, valid)
     return Normalization(k_mean, k_std, s_mean, s_std, b_mean, b_std, ttc_max_s, scale)
 

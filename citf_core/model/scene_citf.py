@@ -42,9 +42,11 @@ class SceneCITF(CITF):
 
     def __init__(self, config: CITFConfig, normalization: Normalization | None = None) -> None:
         super().__init__(config, normalization)
-        c = config
         self.input_form = "scene"  # what callers build for it (citf_core.model.inputs)
-        self.safety = None  # the target-centric modules are replaced by shareable ones
+
+    def _build_form_modules(self, c: CITFConfig) -> None:
+        """The shareable safety encoder, priority LSTM and Leanformer instead of CITF's."""
+        self.safety = None
         self.leanformer = None
         self.vehicle_safety = SceneSafetyAssessment(c) if c.use_safety else None
         width = (2 if c.agent_history else 1) * N_KINEMATICS  # [h_bar ‖] S; P is a pair term

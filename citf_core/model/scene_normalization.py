@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from citf_core.model.normalization import (
     Normalization,
-    _masked_rms,
-    _masked_stats,
+    masked_rms,
+    masked_stats,
     transform_behaviour,
     transform_safety,
 )
@@ -30,15 +30,15 @@ def fit_scene_normalization(batch: SceneBatch, ttc_max_s: float) -> Normalizatio
     kin = batch.kinematics.double()
     heading = batch.vehicle_heading_rad.double()
     own = own_frame(kin, heading, valid)
-    k_mean, k_std = _masked_stats(own, valid)
-    s_mean, s_std = _masked_stats(transform_safety(batch.safety, ttc_max_s), valid)
-    b_mean, b_std = _masked_stats(transform_behaviour(batch.behaviour), valid)
+    k_mean, k_std = masked_stats(own, valid)
+    s_mean, s_std = masked_stats(transform_safety(batch.safety, ttc_max_s), valid)
+    b_mean, b_std = masked_stats(transform_behaviour(batch.behaviour), valid)
     step_ok = valid.clone()
     step_ok[:, 0] = False
     step_ok[:, 1:] &= valid[:, :-1]
-    scale = _masked_rms(first_differences(own, valid), step_ok)
+    scale = masked_rms(first_differences(own, valid), step_ok)
     rows, slot_ok = target_slots(batch.targets, batch.neighbors)
     for relative in (True, False):
         pair, ok = pair_kinematics(kin, heading, valid, rows, slot_ok, relative)
-        scale += _masked_rms(pair[:, 1:], ok[:, 1:])  # the target's own pair term is 0
+        scale += masked_rms(pair[:, 1:], ok[:, 1:])  # the target's own pair term is 0
     return Normalization(k_mean, k_std, s_mean, s_std, b_mean, b_std, ttc_max_s, scale)
