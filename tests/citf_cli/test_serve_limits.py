@@ -4,10 +4,7 @@ head is bounded, and connections that send no request head are closed."""
 from __future__ import annotations
 
 import json
-import os
 import socket
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -19,6 +16,7 @@ from websockets.sync.client import connect
 
 from citf_cli.main import main
 from tests.service.conftest import model_dir, stream_bodies
+from tests.service.serve import running_server
 
 __all__ = ["model_dir"]  # the fixture: one untrained exported model
 
@@ -38,36 +36,11 @@ class Server:
         return socket.create_connection(("127.0.0.1", self.port), timeout=10)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture(scope="module")
 def server(model_dir: Path) -> Iterator[Server]:
-    port = _free_port()
-    env = {**os.environ, "CITF_TORCH_THREADS": "1", "CITF_LOG_LEVEL": "warning",
-           "CITF_WARMUP": "false"}  # fmt: skip
-    cmd = [sys.executable, "-m", "citf_cli", "serve", "--model", str(model_dir),
-           "--port", str(port), "--max-header-bytes", str(HEAD_BYTES),
-           "--keep-alive-timeout-s", str(TIMEOUT_S)]  # fmt: skip
-    proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True)
-    out = Server(port)
-    try:
-        for _ in range(300):
-            try:
-                if httpx.get(f"{out.url}/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if proc.poll() is not None:
-                pytest.fail(f"server exited: {proc.stderr.read() if proc.stderr else ''}")
-            time.sleep(0.1)
-        yield out
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
+    limits = ("--max-header-bytes", str(HEAD_BYTES), "--keep-alive-timeout-s", str(TIMEOUT_S))
+    with running_server(model_dir, *limits, CITF_WARMUP="false") as port:
+        yield Server(port)
 
 
 def _closed_within(sock: socket.socket, seconds: float) -> float:

@@ -2,11 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -14,44 +9,13 @@ import httpx
 import pytest
 
 from tests.service.conftest import stream_bodies
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from tests.service.serve import running_server
 
 
 @pytest.fixture(scope="module")
 def server(model_dir: Path) -> Iterator[str]:
-    port = free_port()
-    env = {**os.environ, "CITF_TORCH_THREADS": "1", "CITF_LOG_LEVEL": "warning"}
-    cmd = [
-        sys.executable,
-        "-m",
-        "citf_cli",
-        "serve",
-        "--model",
-        str(model_dir),
-        "--port",
-        str(port),
-    ]
-    proc = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(300):
-            try:
-                if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if proc.poll() is not None:
-                pytest.fail(f"server exited: {proc.stderr.read() if proc.stderr else ''}")
-            time.sleep(0.1)
-        yield url
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
+    with running_server(model_dir) as port:
+        yield f"http://127.0.0.1:{port}"
 
 
 def test_real_server_predicts_and_reports_metrics(server: str) -> None:
