@@ -78,10 +78,7 @@ class Batch:
             "origin_xy_m": (b, 2),
             "heading_rad": (b,),
         }
-        for name, shape in expected.items():
-            got = tuple(getattr(self, name).shape)
-            if got != shape:
-                raise ValueError(f"{name} must have shape {shape}, got {got}")
+        check_shapes(self, expected)
         if self.future_xy_m is not None:
             if self.future_xy_m.dim() != 3 or self.future_xy_m.shape[0] != b:
                 raise ValueError(
@@ -101,6 +98,14 @@ class Batch:
     def to(self, device: torch.device | str) -> Batch:
         """The same batch with every tensor moved to ``device``."""
         return Batch(**tensors_moved(self, device))
+
+
+def check_shapes(batch: Any, expected: dict[str, tuple[int, ...]]) -> None:
+    """ValueError naming the first field of ``batch`` whose shape is not ``expected``."""
+    for name, shape in expected.items():
+        got = tuple(getattr(batch, name).shape)
+        if got != shape:
+            raise ValueError(f"{name} must have shape {shape}, got {got}")
 
 
 def tensors_moved(batch: Any, device: torch.device | str) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, fields
 
 import torch
 
-from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY, tensors_moved
+from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY, check_shapes, tensors_moved
 
 # The fields a scene-centric model reads, in the order of its ``forward``.
 SCENE_INPUT_FIELDS = (
@@ -74,10 +74,7 @@ class SceneBatch:
             "origin_xy_m": (b, 2),
             "heading_rad": (b,),
         }
-        for name, shape in expected.items():
-            got = tuple(getattr(self, name).shape)
-            if got != shape:
-                raise ValueError(f"{name} must have shape {shape}, got {got}")
+        check_shapes(self, expected)
         if self.neighbors.dim() != 2 or self.neighbors.shape[0] != v:
             raise ValueError(f"neighbors must be (V, K), got {tuple(self.neighbors.shape)}")
 
