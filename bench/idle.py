@@ -5,9 +5,9 @@
 
 Times the exported model (plain TorchScript and split in 2 parts, one torch thread) on one
 batch, each call after ``time.sleep(pause)``, and, as the reference in the same run, after
-a pause spent busy-waiting in the calling thread instead. On the shared 2-vCPU VM the
-sleeping pause costs the next forward pass ~50-80% (docs/performance.md): the service's
-requests come after such pauses, the model benchmark's do not.
+a pause spent busy-waiting in the calling thread instead. On a shared VM a sleeping pause
+slows the next forward pass: the service's requests come after such pauses, the model
+benchmark's do not.
 """
 
 from __future__ import annotations

@@ -98,7 +98,7 @@ def attention_bmm(q: Tensor, k: Tensor, v: Tensor, bias: Tensor) -> Tensor:
 
 @torch.jit.script
 def bias_in_place(x: Tensor, w: Tensor, b: Tensor) -> Tensor:
-    """mm, then the bias added in place: layers.linear_rows on CPU until 2026-12-17."""
+    """mm, then the bias added in place: the rewrite that avoids addmm's bias copy."""
     return torch.mm(x, w.t()).add_(b)
 
 

@@ -19,10 +19,9 @@ code exported it, e.g. ``git show REV:models/citf-default/model.ts``) against th
 weights scripted by this checkout's code, interleaved round by round on the same batches:
 an A/B of a code change that the VM's run-to-run drift cannot fake. With ``--samples``
 the batches are the first B test windows of a sample directory instead of synthetic
-scenes. Subnormal floats are flushed to zero, as the service's inference thread does
-(since 2026-12-14 06:00 UTC; before, a trained model on the synthetic scenes' random
-features ran ~30% slower on them; the untrained one and real windows showed no
-difference).
+scenes. Subnormal floats are flushed to zero, as the service's inference thread does: a
+trained model on the synthetic scenes' random features runs into subnormals, which real
+windows do not.
 """
 
 from __future__ import annotations

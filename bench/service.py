@@ -11,15 +11,13 @@ the same requests (``timing`` of the response) as a markdown table, once per
 ``CITF_INFERENCE_PARTS`` value (a fresh server each; 1 = each batch in one piece is the
 reference). Of each answer the client reads only the ``timing`` at its end, outside the
 timed span (the first measured answer of each session is parsed whole and checked);
-``--reads whole`` parses every answer, as the client did until 2026-12-14 05:00 UTC
-(orjson on one 0.65 MB answer, in-process: p50 2.7 ms, p90 4.6 ms of the shared cores,
-2026-12-14 05:56 UTC, runs/prof/parse_cost.py).
+``--reads whole`` parses every answer, the reference for what parsing costs a client
+that shares the server's cores.
 
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
-connection per session), ``httpx`` the AsyncClient; with one session, e2e minus the
-server's own ``total_ms`` was 3.2-3.3 ms with ``raw`` and 6.8-7.2 ms with ``httpx`` for
-the 0.65 MB answers (2026-12-14 02:37 UTC). Each given client gets its own rows.
+connection per session), ``httpx`` the AsyncClient, which takes more of the shared
+cores (e2e minus the server's own ``total_ms``). Each given client gets its own rows.
 """
 
 from __future__ import annotations
@@ -94,9 +92,8 @@ async def run_session(post: Post, sid: str, seconds: float, out: list, whole: bo
 
 def response_timing(content: bytes, check: bool = False) -> dict:
     """The ``timing`` of a /v1/predict answer, read from its end (the server writes it
-    last): parsing the whole 0.65 MB answer took the client 2.7-4.6 ms (p50-p90) of the
-    two cores it shares with the server, per request. ``check`` parses it all and
-    compares."""
+    last): parsing the whole answer would cost the client CPU that it shares with the
+    server on every request. ``check`` parses it all and compares."""
     timing = orjson.loads(content[content.rindex(b'"timing":') + 9 : -1])
     if check:
         whole = orjson.loads(content)

@@ -9,11 +9,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("citf_core", "service", "citf_cli")
+# the benchmarks print measurements; their comments and docstrings carry none either
+DATELESS = (*PACKAGES, "bench")
 # dates, the VMs measurements were taken on, and sessions' history
 HISTORY = re.compile(r"20\d\d-\d\d-\d\d|Intel VM|AMD EPYC|earlier session|sessions before")
 
 
-@pytest.mark.parametrize("package", PACKAGES)
+@pytest.mark.parametrize("package", DATELESS)
 def test_no_dates_or_machines_in_the_code(package: str) -> None:
     hits = [
         f"{path.relative_to(ROOT)}:{i}: {line.strip()}"
