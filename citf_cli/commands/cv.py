@@ -34,11 +34,14 @@ def register(sub: Any) -> None:
         type=Path,
         metavar=("RUN_A", "RUN_B"),
         help="instead of running: A's metrics over B's on the same windows, paired "
-        "intervals (two complete runs of this protocol); --out names a JSON file then",
+        "intervals (two runs of this protocol: all folds, or the --run-folds both scored); "
+        "--out names a JSON file then",
     )
     p.add_argument("--folds", type=int, default=None, help="k (default: the protocol's)")
     p.add_argument(
-        "--run-folds", default=None, help="comma-separated test folds to run (screening)"
+        "--run-folds",
+        default=None,
+        help="comma-separated test folds to run, or to compare (screening)",
     )
     p.add_argument(
         "--final",
@@ -105,7 +108,7 @@ def _compare(args: argparse.Namespace) -> int:
             raise CliError(f"--compare {run}: no such run folder")
     try:
         protocol = Protocol.from_file(args.protocol, folds=args.folds)
-        report = compare_runs(protocol, *args.compare)
+        report = compare_runs(protocol, *args.compare, folds=_fold_list(args.run_folds))
     except (ValueError, TypeError, KeyError) as exc:
         raise CliError(one_line(exc)) from exc
     print(markdown_comparison(report))

@@ -1,6 +1,7 @@
 """Two cross-validated runs compared on the same windows: a paired bootstrap ratio.
 
-Both runs must have scored the same recordings (same protocol, all its folds). Per domain,
+Both runs must have scored the same recordings: all folds of the protocol, or the same
+subset of them for screening (``folds``). Per domain,
 each draw takes recording groups with replacement and divides run A's metric by run B's
 on the drawn groups, so the interval measures the difference between the models, not the
 spread of the scenes they share.
@@ -22,25 +23,33 @@ from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.reporting.cv_tables import interval_text
 
 
-def _scored(run: Path, protocol: Protocol, domain: str) -> tuple[np.ndarray, np.ndarray]:
-    """(recording names, per-recording model statistics) of every fold of ``run``."""
+def _scored(
+    run: Path, protocol: Protocol, domain: str, folds: list[int] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(recording names, per-recording model statistics) of the ``folds`` of ``run``
+    (None: every fold of the protocol)."""
     results = []
-    for f in range(protocol.folds):
+    for f in range(protocol.folds) if folds is None else folds:
+        if not 0 <= f < protocol.folds:
+            raise ValueError(f"fold {f} is not one of the protocol's {protocol.folds} folds")
         path = fold_dir(run, f) / RESULT_FILE
         if not path.is_file():
-            raise ValueError(f"{run}: fold {f} has no result; compare complete runs only")
+            raise ValueError(f"{run}: fold {f} has no result; compare scored folds only")
         results.append(np.load(path))
     names = np.concatenate([r[f"{domain}/recordings"] for r in results])
     return names, np.concatenate([r[f"{domain}/model"] for r in results])
 
 
-def compare_runs(protocol: Protocol, run_a: Path, run_b: Path) -> dict[str, Any]:
+def compare_runs(
+    protocol: Protocol, run_a: Path, run_b: Path, folds: list[int] | None = None
+) -> dict[str, Any]:
     """Per domain: A's ratio to B for RMSE per horizon, ADE, FDE, minADE and minFDE, with
-    paired intervals, and both runs' points at each horizon (equal by construction)."""
+    paired intervals, and both runs' points at each horizon (equal by construction), on
+    ``folds`` (None: all; a subset is a screening comparison and says so)."""
     domains: dict[str, Any] = {}
     for d in protocol.domains:
-        names_a, stats_a = _scored(run_a, protocol, d.name)
-        names_b, stats_b = _scored(run_b, protocol, d.name)
+        names_a, stats_a = _scored(run_a, protocol, d.name, folds)
+        names_b, stats_b = _scored(run_b, protocol, d.name, folds)
         order_a, order_b = np.argsort(names_a), np.argsort(names_b)
         if not np.array_equal(names_a[order_a], names_b[order_b]):
             raise ValueError(f"domain {d.name}: the two runs scored different recordings")
@@ -57,12 +66,21 @@ def compare_runs(protocol: Protocol, run_a: Path, run_b: Path) -> dict[str, Any]
             "points_at_horizon": report["points_at_horizon"],
             "ratio_a_to_b": ratio,
         }
-    return {"a": str(run_a), "b": str(run_b), "level": protocol.level, "domains": domains}
+    scored = list(range(protocol.folds)) if folds is None else sorted(folds)
+    return {
+        "a": str(run_a),
+        "b": str(run_b),
+        "level": protocol.level,
+        "folds": scored,
+        "complete": folds is None or len(set(folds)) == protocol.folds,
+        "domains": domains,
+    }
 
 
 def markdown_comparison(report: dict[str, Any]) -> str:
     """One block per domain: A / B at each horizon and for ADE, FDE."""
-    lines = [f"{report['a']} / {report['b']} (paired, {report['level']:.0%} intervals)"]
+    folds = "" if report["complete"] else f", screening on folds {report['folds']} only"
+    lines = [f"{report['a']} / {report['b']} (paired, {report['level']:.0%} intervals{folds})"]
     for name, d in report["domains"].items():
         r = d["ratio_a_to_b"]
         rmse = " / ".join(interval_text(r["rmse_m"][h], 3) for h in r["rmse_m"])

@@ -108,6 +108,8 @@ def test_compare_prints_and_writes_the_paired_ratios(
     assert main([*args, "--out", str(out)]) == 0
     assert "RMSE 1-5 s" in capsys.readouterr().out
     assert set(json.loads(out.read_text())["domains"]) == {"highway", "urban"}
+    assert main([*args, "--run-folds", "1"]) == 0
+    assert "screening on folds [1] only" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(

@@ -155,6 +155,12 @@ def test_two_runs_compare_paired_on_the_same_windows(
     run_cv(protocol, Recipe("cv", "cv"), partial, folds=[0])
     with pytest.raises(ValueError, match="fold 1 has no result"):
         compare_runs(protocol, partial, tmp_path / "ca")
+    screen = compare_runs(protocol, partial, tmp_path / "ca", folds=[0])
+    assert screen["folds"] == [0] and not screen["complete"]
+    full_cv = compare_runs(protocol, tmp_path / "cv", tmp_path / "ca", folds=[0])
+    assert screen["domains"] == full_cv["domains"]  # the same fold, whichever run it came from
+    with pytest.raises(ValueError, match="not one of the protocol"):
+        compare_runs(protocol, partial, tmp_path / "ca", folds=[7])
 
 
 def test_the_final_model_trains_on_every_fold_after_shared_stages(
