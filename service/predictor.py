@@ -107,8 +107,10 @@ class Predictor:
         # one thread: session steps of different sessions would only contend for the GIL
         self._steps = ThreadPoolExecutor(max_workers=1, thread_name_prefix="citf-steps")
 
-    async def predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
-        """Advance the session (or a throwaway one) and predict the ready targets.
+    async def predict(
+        self, request: PredictRequest, session_id: str | None, owner: str = ""
+    ) -> dict[str, Any]:
+        """Advance the owner's session (or a throwaway one) and predict the ready targets.
 
         The feature work and the rendering run in one worker thread, so a large request
         never stalls the event loop (health checks, other requests' I/O); requests of one
@@ -117,14 +119,16 @@ class Predictor:
         if request.max_paths is not None and request.max_paths > modes:
             raise InputError("max_paths", f"the model predicts {modes} paths per object")
         if session_id is None:
-            return await self._predict(request, None)
+            return await self._predict(request, None, owner)
         async with self._locks.hold(session_id):
-            return await self._predict(request, session_id)
+            return await self._predict(request, session_id, owner)
 
-    async def _predict(self, request: PredictRequest, session_id: str | None) -> dict[str, Any]:
+    async def _predict(
+        self, request: PredictRequest, session_id: str | None, owner: str
+    ) -> dict[str, Any]:
         started = time.perf_counter()
         loop = asyncio.get_running_loop()
-        step = await loop.run_in_executor(self._steps, self._step, request, session_id)
+        step = await loop.run_in_executor(self._steps, self._step, request, session_id, owner)
         inputs, session = step.inputs, step.session
         features_s = time.perf_counter() - started
         if step.hit is not None:
@@ -133,7 +137,7 @@ class Predictor:
             try:
                 result = await self._infer(inputs, session, step.key)
             except InputError:
-                self._take_back(session_id, session, step.before)
+                self._take_back(session_id, session, step.before, owner)
                 raise
         self.metrics.feature_seconds.observe(features_s)
         objects = await loop.run_in_executor(
@@ -163,14 +167,14 @@ class Predictor:
             },
         }
 
-    def _step(self, request: PredictRequest, session_id: str | None) -> _Step:
+    def _step(self, request: PredictRequest, session_id: str | None, owner: str) -> _Step:
         """The session advanced by the request's snapshot and the model inputs of its
         targets (or the last forward pass to reuse); in a worker thread, holding the
         store's lock while the session changes (the session routes read it)."""
         snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
         wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
         with self.store.lock:
-            session, restarted, before = self._advance(request, snapshot, session_id, wanted)
+            session, restarted, before = self._advance(request, snapshot, session_id, wanted, owner)
             key = session.reuse_key(wanted) if session_id is not None else None
             hit = session.reusable if key is not None else None
             if hit is not None and hit.key == key:
@@ -195,13 +199,14 @@ class Predictor:
         snapshot: Snapshot,
         session_id: str | None,
         wanted: list[VehicleId],
+        owner: str,
     ) -> tuple[Session, set[object], SessionState | None]:
         """The session after the snapshot, the ids whose track restarted, and the kept
         session as it was before (None for a new one). A full inference queue is refused
         (503) before anything changes, so that the retry can succeed, unless the answer
         needs no new forward pass (a kept session between two ticks, for the same
         targets)."""
-        existing = self.store.find(session_id) if session_id is not None else None
+        existing = self.store.find(session_id, owner) if session_id is not None else None
         if existing is not None:
             times = [[h.t for h in v.history or []] for v in request.vehicles]
             check_histories(snapshot.timestamp_s, times, self.max_history_points)
@@ -210,18 +215,18 @@ class Predictor:
                 raise QueueFullError("inference queue is full")
             before = existing.saved()
             restarted = existing.commit(step)
-            self.store.touch(session_id or "")
+            self.store.touch(session_id or "", owner)
             return existing, set(restarted), before
         if self.worker.full:
             raise QueueFullError("inference queue is full")
         session = self._from_history(request, snapshot)
         restarted = session.apply(snapshot)
         if session_id is not None:
-            self.store.put(session_id, session)
+            self.store.put(session_id, session, owner)
         return session, set(restarted), None
 
     def _take_back(
-        self, session_id: str | None, session: Session, before: SessionState | None
+        self, session_id: str | None, session: Session, before: SessionState | None, owner: str
     ) -> None:
         """Undo a snapshot whose forward pass was refused after all (422): a kept session
         goes back to ``before`` unless a later snapshot was committed on top of this one
@@ -230,8 +235,8 @@ class Predictor:
         if session_id is None:
             return
         if before is None:
-            if self.store.find(session_id) is session:
-                self.store.delete(session_id)
+            if self.store.find(session_id, owner) is session:
+                self.store.delete(session_id, owner)
         elif session.snapshots == before.snapshots + 1:
             session.restore(before)
 
