@@ -35,7 +35,12 @@ class ServiceMetrics:
             "citf_batch_size", "Targets per model batch", buckets=BATCH_BUCKETS, registry=r
         )
         self.requests = Counter("citf_requests", "Requests", ["route"], registry=r)
-        self.predictions = Counter("citf_predictions", "Targets predicted", registry=r)
+        self.predictions = Counter("citf_predictions", "Targets predicted by the model", registry=r)
+        self.kinematic = Counter(
+            "citf_kinematic_predictions",
+            "Targets answered by the kinematic fallback (not yet 3 s of history)",
+            registry=r,
+        )
         self.reused = Counter(
             "citf_reused_predictions",
             "Targets answered from the session's last forward pass (no new grid tick)",

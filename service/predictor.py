@@ -18,7 +18,9 @@ import numpy as np
 from citf_core.model import ExportedModel
 from service.api.schemas import PredictRequest
 from service.inference import InferenceResult, InferenceWorker, QueueFullError
+from service.kinematic import PathRenderer, kinematic_objects, kinematic_targets
 from service.metrics import ServiceMetrics
+from service.path_json import render_paths
 from service.responses import build_objects
 from service.session import (
     InputError,
@@ -108,7 +110,12 @@ class Predictor:
         self._steps = ThreadPoolExecutor(max_workers=1, thread_name_prefix="citf-steps")
 
     async def predict(
-        self, request: PredictRequest, session_id: str | None, owner: str = ""
+        self,
+        request: PredictRequest,
+        session_id: str | None,
+        owner: str = "",
+        *,
+        render: PathRenderer = render_paths,
     ) -> dict[str, Any]:
         """Advance the owner's session (or a throwaway one) and predict the ready targets.
 
@@ -119,12 +126,16 @@ class Predictor:
         if request.max_paths is not None and request.max_paths > modes:
             raise InputError("max_paths", f"the model predicts {modes} paths per object")
         if session_id is None:
-            return await self._predict(request, None, owner)
+            return await self._predict(request, None, owner, render)
         async with self._locks.hold(session_id):
-            return await self._predict(request, session_id, owner)
+            return await self._predict(request, session_id, owner, render)
 
     async def _predict(
-        self, request: PredictRequest, session_id: str | None, owner: str
+        self,
+        request: PredictRequest,
+        session_id: str | None,
+        owner: str,
+        render: PathRenderer,
     ) -> dict[str, Any]:
         started = time.perf_counter()
         loop = asyncio.get_running_loop()
@@ -140,17 +151,11 @@ class Predictor:
                 self._take_back(session_id, session, step.before, owner)
                 raise
         self.metrics.feature_seconds.observe(features_s)
-        objects = await loop.run_in_executor(
-            self._steps,
-            build_objects,
-            inputs,
-            result,
-            step.restarted,
-            self.model.mode_names,
-            self.config,
-            request.max_paths,
+        objects, pending = await loop.run_in_executor(
+            self._steps, self._objects, request, step, result, render
         )
         self.metrics.predictions.inc(inputs.size)
+        self.metrics.kinematic.inc(len(objects) - inputs.size)
         queue_s = result.queue_s if result else 0.0
         self.metrics.queue_seconds.observe(queue_s)
         return {
@@ -158,7 +163,7 @@ class Predictor:
             "model": {"name": self.identity.name, "version": self.identity.version},
             "session_id": session_id,
             "objects": objects,
-            "pending": inputs.pending,
+            "pending": pending,
             "timing": {
                 "features_ms": 1e3 * features_s,
                 "queue_ms": 1e3 * queue_s,
@@ -182,6 +187,29 @@ class Predictor:
                 return _Step(session, restarted, before, key, hit, inputs)
             inputs = target_inputs(session, snapshot, wanted)
         return _Step(session, restarted, before, key, None, inputs)
+
+    def _objects(
+        self,
+        request: PredictRequest,
+        step: _Step,
+        result: InferenceResult | None,
+        render: PathRenderer,
+    ) -> tuple[list[dict[str, Any]], list[VehicleId]]:
+        """The answer's objects (the model's, then the kinematic ones) and the targets left
+        without any: with ``kinematic_fallback`` the model's pending targets get a
+        kinematic path when their velocity is known (read from the session's tracks,
+        which no other request changes while this session's lock is held)."""
+        inputs = step.inputs
+        objects = build_objects(
+            inputs, result, step.restarted, self.model.mode_names, self.config,
+            request.max_paths, render,
+        )  # fmt: skip
+        if not request.kinematic_fallback or not inputs.pending:
+            return objects, inputs.pending
+        kin = kinematic_targets(step.session, inputs.pending)
+        sampler = self.config.sampler
+        extra = kinematic_objects(kin, step.restarted, sampler.dt_s, sampler.future_steps, render)
+        return objects + extra, kin.pending
 
     def _reused(self, hit: Reusable) -> InferenceResult | None:
         """A snapshot between two 5 Hz ticks, for the same targets: the session's grid data,

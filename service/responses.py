@@ -3,6 +3,7 @@ each path's points are pre-rendered JSON text (:mod:`service.path_json`)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,10 +21,12 @@ def build_objects(
     mode_names: tuple[str, ...],
     config: SessionConfig,
     max_paths: int | None = None,
+    render: Callable[[np.ndarray], list[Any]] = render_paths,
 ) -> list[dict[str, Any]]:
     """One PredictedObject dict per target, paths in the world frame after the snapshot:
     every mode in mode order, or the ``max_paths`` most probable, most probable first
-    (only those are rendered)."""
+    (only those are rendered). ``render`` turns the (P, F, 6) [t, x, y, sigma_x, sigma_y,
+    rho] table into P paths: JSON text by default, the Autoware form keeps the arrays."""
     if result is None or not inputs.ids:
         return []
     a, dt = result.arrays, config.sampler.dt_s
@@ -41,7 +44,7 @@ def build_objects(
     columns = [t, paths.xy_m[..., 0], paths.xy_m[..., 1], paths.sigma_x_m, paths.sigma_y_m]
     table = np.stack([*columns, paths.rho], -1)  # (B, M, F, 6)
     picked = np.take_along_axis(table, chosen[:, :, None, None], axis=1)  # (B, k, F, 6)
-    rendered = render_paths(np.ascontiguousarray(picked).reshape(b * k, steps, 6))
+    rendered = render(np.ascontiguousarray(picked).reshape(b * k, steps, 6))
     mode_prob = a["mode_prob"].tolist()
     labels = [_mode_labels(name) for name in mode_names]
     objects = []
@@ -49,6 +52,7 @@ def build_objects(
         objects.append(
             {
                 "object_id": vid,
+                "source": "model",
                 "maneuver_probabilities": _maneuvers(a, i),
                 "predicted_paths": [
                     {

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
@@ -10,6 +10,7 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
+    StrictBool,
     StrictFloat,
     StrictInt,
     StringConstraints,
@@ -142,6 +143,11 @@ class PredictRequest(BaseModel):
         description="only the k most probable paths of each object, most probable first "
         "(default: every mode, in the model's mode order); at most the model's modes",
     )
+    kinematic_fallback: StrictBool = Field(
+        default=True,
+        description="targets without the model's 3 s of history get a kinematic path "
+        '(source "kinematic"); false: only the model\'s predictions, the others pending',
+    )
 
     @field_validator("vehicles")
     @classmethod
@@ -167,8 +173,8 @@ class PathPoint(BaseModel):
 
 class PredictedPath(BaseModel):
     confidence: float
-    lateral: str
-    longitudinal: str
+    lateral: str | None = Field(description="the path's lateral maneuver; null: unknown")
+    longitudinal: str | None = Field(description="its longitudinal maneuver; null: unknown")
     time_step: float
     path: list[PathPoint]
 
@@ -197,7 +203,13 @@ class ObjectFlags(BaseModel):
 
 class PredictedObject(BaseModel):
     object_id: int | str
-    maneuver_probabilities: ManeuverProbabilities
+    source: Literal["model", "kinematic"] = Field(
+        description="model: CITF from 3 s of history; kinematic: constant velocity from the "
+        "latest state (docs/service.md)"
+    )
+    maneuver_probabilities: ManeuverProbabilities | None = Field(
+        description="null for a kinematic path: the maneuver is unknown"
+    )
     predicted_paths: list[PredictedPath]
     flags: ObjectFlags
 
@@ -224,7 +236,7 @@ class PredictResponse(BaseModel):
     model: ModelRef
     session_id: str | None
     objects: list[PredictedObject]
-    pending: list[int | str]
+    pending: list[int | str] = Field(description="targets without any prediction in this answer")
     timing: Timing
 
 

@@ -34,7 +34,7 @@ def test_predict_answers_are_gzipped_when_accepted(client: TestClient) -> None:
 
 
 def test_small_answers_stay_plain(client: TestClient) -> None:
-    first = stream_bodies("small")[0]  # every vehicle pending: a short answer
+    first = {**stream_bodies("small")[0], "kinematic_fallback": False}  # all pending: short
     r = client.post("/v1/predict", json=first, headers={"Accept-Encoding": "gzip"})
     assert r.status_code == 200 and r.json()["objects"] == []
     assert "content-encoding" not in r.headers

@@ -24,11 +24,13 @@ def xy(obj: dict, mode: int) -> np.ndarray:
 
 def test_response_follows_the_contract(client: TestClient) -> None:
     answers = post_all(client, stream_bodies("a"))
-    assert answers[0]["pending"] == [0, 1, 2, 3, 4] and answers[0]["objects"] == []
+    first = answers[0]  # under 3 s of history: kinematic answers (test_kinematic.py)
+    assert first["pending"] == [] and [o["source"] for o in first["objects"]] == ["kinematic"] * 5
     last = answers[-1]
     assert last["header"] == {"stamp": 3.4, "frame_id": "map"}
     assert last["pending"] == [] and [o["object_id"] for o in last["objects"]] == [0, 1, 2, 3, 4]
     obj = last["objects"][0]
+    assert {o["source"] for o in last["objects"]} == {"model"}
     assert len(obj["predicted_paths"]) == 9
     assert abs(sum(p["confidence"] for p in obj["predicted_paths"]) - 1) < 1e-4
     assert set(obj["maneuver_probabilities"]["lateral"]) == {"keep", "left", "right"}

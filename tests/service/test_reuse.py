@@ -18,6 +18,7 @@ def _reused(text: str) -> float:
 
 def test_between_ticks_answers_equal_a_fresh_forward(model_dir, model) -> None:
     bodies = stream_bodies("a", seconds=3.6)  # 10 Hz: every other snapshot is between ticks
+    bodies = [{**b, "kinematic_fallback": False} for b in bodies]  # the model's answers only
     with make_client(model_dir, model) as c:
         store = c.app.state.store  # type: ignore[attr-defined]
         reused, fresh = [], []
@@ -64,7 +65,7 @@ def test_a_vehicle_appearing_between_ticks_runs_the_model(model_dir, model) -> N
     with make_client(model_dir, model) as c:
         last = _streamed(c, "n")
         newcomer = {"id": 99, "x": 500.0, "y": 0.0, "vx": 20.0, "vy": 0.0}
-        later = {**last, "timestamp": last["timestamp"] + 0.05,
+        later = {**last, "timestamp": last["timestamp"] + 0.05, "kinematic_fallback": False,
                  "vehicles": [*last["vehicles"], newcomer]}  # fmt: skip
         answer = c.post("/v1/predict", json=later).json()
         assert answer["pending"] == [99]
@@ -112,6 +113,7 @@ def test_pending_only_sessions_stay_pending_between_ticks(model_dir, model, monk
     built = _count_input_builds(monkeypatch)
     with make_client(model_dir, model) as c:
         first = stream_bodies("p", seconds=0.1)  # two snapshots: no full history yet
+        first = [{**b, "kinematic_fallback": False} for b in first]
         answers = [c.post("/v1/predict", json=b).json() for b in first]
     assert all(not a["objects"] for a in answers)
     assert answers[-1]["pending"] == [v["id"] for v in first[-1]["vehicles"]]

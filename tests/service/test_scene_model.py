@@ -17,7 +17,8 @@ from tests.service.conftest import stream_bodies
 
 
 def test_a_stream_is_predicted_from_its_scene(scene_client: TestClient) -> None:
-    answers = [scene_client.post("/v1/predict", json=b).json() for b in stream_bodies("s")]
+    bodies = [{**b, "kinematic_fallback": False} for b in stream_bodies("s")]
+    answers = [scene_client.post("/v1/predict", json=b).json() for b in bodies]
     assert answers[0]["objects"] == [] and answers[0]["pending"] == [0, 1, 2, 3, 4]
     last = answers[-1]
     assert [o["object_id"] for o in last["objects"]] == [0, 1, 2, 3, 4]
