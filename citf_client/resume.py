@@ -1,11 +1,11 @@
 """What a session remembers to survive a lost replica: recent history and the resume rule.
 
-A session is *suspect* after a 502/504 or a transport failure, or when a vehicle that was
-predicted is suddenly pending again (a load balancer moved the session to a replica that
-created it empty). A suspect session asks ``GET /v1/sessions/{id}`` before its next
-snapshot: 404 (lost) — or fewer snapshots than it has sent (recreated; deleted first) —
-means the next snapshot carries every vehicle's ``history``, the stateless form that
-rebuilds the session (docs/service.md).
+A session is *suspect* after a 502/504 or a transport failure, or when a vehicle that the
+model predicted is suddenly pending, or predicted kinematically, again (a load balancer
+moved the session to a replica that created it empty). A suspect session asks
+``GET /v1/sessions/{id}`` before its next snapshot: 404 (lost) — or fewer snapshots than
+it has sent (recreated; deleted first) — means the next snapshot carries every vehicle's
+``history``, the stateless form that rebuilds the session (docs/service.md).
 """
 
 from __future__ import annotations
@@ -52,14 +52,16 @@ class ResumeState:
             return
         if status != 200 or body is None:
             return  # 4xx / 503 shed: the session is intact, the snapshot was refused
-        pending = set(body.get("pending", []))
-        if not self.resume_next and self.ready & pending & sent_ids:
-            self.suspect = True  # predicted before, pending now: the state went missing
+        objects = body.get("objects", [])
+        by_model = {o["object_id"] for o in objects if o.get("source", "model") == "model"}
+        unready = set(body.get("pending", [])) | {o["object_id"] for o in objects} - by_model
+        if not self.resume_next and self.ready & unready & sent_ids:
+            self.suspect = True  # the model's before, pending or kinematic now: state lost
         if self.resume_next:
             self.resumes += 1
             self.resume_next, self.applied = False, 0
         self.applied += 1
-        self.ready = {o["object_id"] for o in body.get("objects", [])}
+        self.ready = by_model
 
     def on_probe(self, status: int | None, info: dict[str, Any] | None) -> bool:
         """Decide after ``GET /v1/sessions/{id}``; True when the session must be deleted."""

@@ -1,7 +1,9 @@
 """One session's channel to the service: POST /v1/predict, or one WebSocket per session.
 
-Both return an :class:`Answer` and never raise for a failed request: a refused
-connection, a closed socket or a timeout is an answer with ``status=None``.
+Every transport returns an :class:`Answer` and never raises for a failed request: a
+refused connection, a closed socket or a timeout is an answer with ``status=None``, so
+the resume rule (:mod:`citf_client.resume`) sees every failure the same way. The sync
+forms mirror the async ones over ``httpx.Client`` and ``websockets.sync``.
 """
 
 from __future__ import annotations
@@ -10,15 +12,20 @@ import asyncio
 import contextlib
 import json
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
+from urllib.parse import quote
 
 import httpx
 import websockets
+import websockets.sync.client as ws_sync
 from websockets.asyncio.client import ClientConnection, connect
 
 SESSION_HEADER = "X-Session-Id"  # what the load balancer hashes (docs/deploy.md)
 REPLICA_HEADER = "X-Replica"
+PREDICT_PATH = "/v1/predict"
+STREAM_PATH = "/v1/stream"
 
 
 @dataclass(frozen=True)
@@ -38,6 +45,18 @@ class Transport(Protocol):
     async def close(self) -> None: ...
 
 
+class SyncTransport(Protocol):
+    def send(self, body: dict[str, Any]) -> Answer: ...
+
+    def close(self) -> None: ...
+
+
+def stream_url(base_url: str, session_id: str) -> str:
+    """``ws(s)://HOST/v1/stream?session_id=ID`` for an ``http(s)://`` base URL."""
+    ws_base = "ws" + base_url.rstrip("/").removeprefix("http")
+    return f"{ws_base}{STREAM_PATH}?session_id={quote(session_id, safe='')}"
+
+
 class HttpTransport:
     """POST /v1/predict with the session id in the body and in ``X-Session-Id``."""
 
@@ -48,23 +67,42 @@ class HttpTransport:
     async def send(self, body: dict[str, Any]) -> Answer:
         started = time.perf_counter()
         try:
-            r = await self.client.post("/v1/predict", json=body, headers=self.headers)
+            r = await self.client.post(PREDICT_PATH, json=body, headers=self.headers)
         except httpx.TransportError as exc:
             return Answer(None, None, time.perf_counter() - started, error=type(exc).__name__)
-        latency = time.perf_counter() - started
-        payload = _json_or_none(r.content)
-        return Answer(r.status_code, payload, latency, r.headers.get(REPLICA_HEADER))
+        return http_answer(r, time.perf_counter() - started)
 
     async def close(self) -> None:
+        return None
+
+
+class SyncHttpTransport:
+    """The sync form of :class:`HttpTransport`."""
+
+    def __init__(self, client: httpx.Client, session_id: str) -> None:
+        self.client = client
+        self.headers = {SESSION_HEADER: session_id}
+
+    def send(self, body: dict[str, Any]) -> Answer:
+        started = time.perf_counter()
+        try:
+            r = self.client.post(PREDICT_PATH, json=body, headers=self.headers)
+        except httpx.TransportError as exc:
+            return Answer(None, None, time.perf_counter() - started, error=type(exc).__name__)
+        return http_answer(r, time.perf_counter() - started)
+
+    def close(self) -> None:
         return None
 
 
 class WsTransport:
     """``WS /v1/stream?session_id=ID``; reconnects on the next snapshot after a failure."""
 
-    def __init__(self, ws_url: str, session_id: str, timeout_s: float) -> None:
-        self.url = f"{ws_url.rstrip('/')}/v1/stream?session_id={session_id}"
-        self.headers = {SESSION_HEADER: session_id}
+    def __init__(
+        self, url: str, session_id: str, timeout_s: float, headers: Mapping[str, str] | None = None
+    ) -> None:
+        self.url = url
+        self.headers = {**(headers or {}), SESSION_HEADER: session_id}
         self.timeout_s = timeout_s
         self.ws: ClientConnection | None = None
         self.replica: str | None = None
@@ -80,19 +118,14 @@ class WsTransport:
                 if self.ws.response is not None:
                     self.replica = self.ws.response.headers.get(REPLICA_HEADER)
             await self.ws.send(json.dumps(body))
-            text = await _recv(self.ws, self.timeout_s)
+            text = await asyncio.wait_for(self.ws.recv(), self.timeout_s)
         except websockets.InvalidStatus as exc:
             status = exc.response.status_code
             return Answer(status, None, time.perf_counter() - started, error="handshake")
         except (OSError, TimeoutError, websockets.WebSocketException) as exc:
             await self.close()
             return Answer(None, None, time.perf_counter() - started, error=type(exc).__name__)
-        latency = time.perf_counter() - started
-        payload = _json_or_none(text.encode() if isinstance(text, str) else text)
-        status = 200
-        if payload is not None and "error" in payload:
-            status = int(payload.get("status", 500))
-        return Answer(status, payload, latency, self.replica)
+        return ws_answer(text, time.perf_counter() - started, self.replica)
 
     async def close(self) -> None:
         ws, self.ws = self.ws, None
@@ -101,11 +134,60 @@ class WsTransport:
                 await ws.close()
 
 
-async def _recv(ws: ClientConnection, timeout_s: float) -> str | bytes:
-    return await asyncio.wait_for(ws.recv(), timeout_s)
+class SyncWsTransport:
+    """The sync form of :class:`WsTransport` (``websockets.sync``)."""
+
+    def __init__(
+        self, url: str, session_id: str, timeout_s: float, headers: Mapping[str, str] | None = None
+    ) -> None:
+        self.url = url
+        self.headers = {**(headers or {}), SESSION_HEADER: session_id}
+        self.timeout_s = timeout_s
+        self.ws: ws_sync.ClientConnection | None = None
+        self.replica: str | None = None
+
+    def send(self, body: dict[str, Any]) -> Answer:
+        started = time.perf_counter()
+        try:
+            if self.ws is None:
+                # Entered as a context (closed in close()): the form websockets asks for.
+                self.ws = ws_sync.connect(
+                    self.url, additional_headers=self.headers, open_timeout=self.timeout_s,
+                    max_size=None, compression=None,
+                ).__enter__()  # fmt: skip
+                if self.ws.response is not None:
+                    self.replica = self.ws.response.headers.get(REPLICA_HEADER)
+            self.ws.send(json.dumps(body))
+            text = self.ws.recv(timeout=self.timeout_s)
+        except websockets.InvalidStatus as exc:
+            status = exc.response.status_code
+            return Answer(status, None, time.perf_counter() - started, error="handshake")
+        except (OSError, TimeoutError, websockets.WebSocketException) as exc:
+            self.close()
+            return Answer(None, None, time.perf_counter() - started, error=type(exc).__name__)
+        return ws_answer(text, time.perf_counter() - started, self.replica)
+
+    def close(self) -> None:
+        ws, self.ws = self.ws, None
+        if ws is not None:
+            with contextlib.suppress(OSError, websockets.WebSocketException):
+                ws.close()
 
 
-def _json_or_none(content: bytes) -> dict[str, Any] | None:
+def http_answer(r: httpx.Response, latency_s: float) -> Answer:
+    return Answer(r.status_code, json_or_none(r.content), latency_s, r.headers.get(REPLICA_HEADER))
+
+
+def ws_answer(text: str | bytes, latency_s: float, replica: str | None) -> Answer:
+    """A stream message as an Answer: an in-band ``{"error", "status"}`` keeps its status."""
+    payload = json_or_none(text.encode() if isinstance(text, str) else text)
+    status = 200
+    if payload is not None and "error" in payload:
+        status = int(payload.get("status", 500))
+    return Answer(status, payload, latency_s, replica)
+
+
+def json_or_none(content: bytes) -> dict[str, Any] | None:
     try:
         value = json.loads(content)
     except ValueError:

@@ -1,8 +1,9 @@
-"""A client of the prediction service, as an AV stack would be (``citf replay``).
+"""The replay tool behind ``citf replay``: recordings streamed as an AV stack would.
 
-It speaks HTTP (httpx) or WebSocket (websockets) and imports neither FastAPI nor
-``citf_core``: recordings come in as plain arrays (:class:`Recording`), so the same code
-drives the replay command, the load benchmark and the operations tests.
+Its sessions are :mod:`citf_client`'s (transports, resume after a lost replica); it
+imports neither FastAPI nor ``citf_core``: recordings come in as plain arrays
+(:class:`Recording`), so the same code drives the replay command, the load benchmark and
+the operations tests.
 """
 
 from service.client.recording import Recording, Scene

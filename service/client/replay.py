@@ -12,16 +12,10 @@ from typing import Literal
 
 import httpx
 
+from citf_client import Answer, AsyncCitfClient, AsyncSession
+from citf_client.client import check_url
 from service.client.accuracy import Accuracy, score_response
 from service.client.recording import Recording, Scene
-from service.client.resume import ResumeState
-from service.client.transport import (
-    SESSION_HEADER,
-    Answer,
-    HttpTransport,
-    Transport,
-    WsTransport,
-)
 
 
 @dataclass(frozen=True)
@@ -34,22 +28,16 @@ class ReplayConfig:
     rate_hz: float | None = None  # None: every frame of the recording
     timeout_s: float = 10.0
     max_wall_s: float | None = None  # stop sending after this long (bounded load runs)
+    api_key: str | None = None
 
     def __post_init__(self) -> None:
-        if not self.url.startswith(("http://", "https://")):
-            raise ValueError(f"url must start with http:// or https://, not {self.url!r}")
+        check_url(self.url)
         if not self.speed > 0:
             raise ValueError(f"speed must be > 0, not {self.speed}")
         if self.rate_hz is not None and not self.rate_hz > 0:
             raise ValueError(f"rate must be > 0 Hz, not {self.rate_hz}")
         if not 0 < self.timeout_s < math.inf:  # 0 or less failed every request, NaN crashed
             raise ValueError(f"timeout must be a positive number of seconds, not {self.timeout_s}")
-        try:
-            port = httpx.URL(self.url).port
-        except httpx.InvalidURL as exc:
-            raise ValueError(f"url {self.url!r} is not a valid URL: {exc}") from exc
-        if port is not None and not 0 < port < 65536:
-            raise ValueError(f"url {self.url!r}: port {port} is not in 1-65535")
 
 
 @dataclass(frozen=True)
@@ -124,72 +112,53 @@ async def run_replay(
     plans: Sequence[SessionPlan],
     config: ReplayConfig,
     on_request: Callable[[str, RequestRecord], None] | None = None,
+    on_answer: Callable[[SessionPlan, Scene, Answer], None] | None = None,
 ) -> ReplayResult:
     """Run every session concurrently from one common start; ``on_request(session_id,
-    record)`` follows each answer (progress bars, tests that act at a point of the replay)."""
+    record)`` follows each answer (progress bars, tests that act at a point of the replay),
+    ``on_answer(plan, scene, answer)`` gets the answer itself (``--record``)."""
     limits = httpx.Limits(max_connections=2 * len(plans) + 4, max_keepalive_connections=None)
-    async with httpx.AsyncClient(
-        base_url=config.url, timeout=config.timeout_s, limits=limits
-    ) as http:
+    async with AsyncCitfClient(
+        config.url, api_key=config.api_key, timeout_s=config.timeout_s, limits=limits
+    ) as client:
         wall0 = time.perf_counter() + 0.05
+        sessions = [client.session(p.session_id, transport=config.transport) for p in plans]
         results = await asyncio.gather(
-            *(_run_session(p, config, http, wall0, on_request) for p in plans)
+            *(
+                _run_session(p, s, config, wall0, on_request, on_answer)
+                for p, s in zip(plans, sessions, strict=True)
+            )
         )
     return ReplayResult(list(results), time.perf_counter() - wall0)
 
 
-def _transport(config: ReplayConfig, http: httpx.AsyncClient, session_id: str) -> Transport:
-    if config.transport == "ws":
-        ws_url = "ws" + config.url.removeprefix("http")
-        return WsTransport(ws_url, session_id, config.timeout_s)
-    return HttpTransport(http, session_id)
-
-
 async def _run_session(
     plan: SessionPlan,
+    session: AsyncSession,
     config: ReplayConfig,
-    http: httpx.AsyncClient,
     wall0: float,
     on_request: Callable[[str, RequestRecord], None] | None,
+    on_answer: Callable[[SessionPlan, Scene, Answer], None] | None,
 ) -> SessionResult:
     out = SessionResult(plan.session_id, plan.recording.name)
-    state, transport = ResumeState(), _transport(config, http, plan.session_id)
     t_first = plan.scenes[0].t_s
-    try:
+    async with session:
         for scene in plan.scenes:
             if config.max_wall_s is not None and time.perf_counter() > wall0 + config.max_wall_s:
                 break
             due = wall0 + (scene.t_s - t_first) / config.speed
             await asyncio.sleep(max(0.0, due - time.perf_counter()))
-            if state.suspect:
-                await _probe(http, plan.session_id, state, out)
-            vehicles = plan.recording.vehicles(scene)
-            resumed = state.resume_next
-            answer = await transport.send(state.body(plan.session_id, scene.t_s, vehicles))
-            state.on_answer(answer.status, answer.body, {v["id"] for v in vehicles})
-            _record(out, plan.recording, scene.t_s, answer, resumed)
+            answer = await session.send_raw(scene.t_s, plan.recording.vehicles(scene))
+            _record(out, plan.recording, scene.t_s, answer, session.resumed)
+            if on_answer is not None:
+                on_answer(plan, scene, answer)
             if on_request is not None:
                 on_request(plan.session_id, out.requests[-1])
-    finally:
-        await transport.close()
     out.wall_s = time.perf_counter() - wall0
-    out.lost, out.recreated, out.resumes = state.lost, state.recreated, state.resumes
+    state = session.state
+    out.probes, out.lost, out.recreated = session.probes, state.lost, state.recreated
+    out.resumes = state.resumes
     return out
-
-
-async def _probe(
-    http: httpx.AsyncClient, session_id: str, state: ResumeState, out: SessionResult
-) -> None:
-    """Ask whether the replica that now serves the session knows it (404: lost)."""
-    headers = {SESSION_HEADER: session_id}
-    out.probes += 1
-    try:
-        r = await http.get(f"/v1/sessions/{session_id}", headers=headers)
-        info = r.json() if r.status_code == 200 else None
-        if state.on_probe(r.status_code, info):
-            await http.delete(f"/v1/sessions/{session_id}", headers=headers)
-    except (httpx.TransportError, ValueError):
-        state.on_probe(None, None)
 
 
 def _record(

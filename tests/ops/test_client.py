@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from citf_client.resume import ResumeState
 from service.client import Recording
 from service.client.accuracy import displacement_errors, score_response
-from service.client.resume import ResumeState
 from tests.service.conftest import make_client
 
 
