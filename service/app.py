@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -18,20 +16,29 @@ from starlette.middleware.gzip import GZipMiddleware
 from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY, Batch
 from citf_core.features.kernels import compile_kernels
 from citf_core.model import ExportedModel, load_exported
-from citf_core.model.export import MODEL_FILE
 from citf_core.runtime import limit_blas_threads
 from citf_core.sampling import SamplerConfig
 from citf_core.scene import SceneBatch
 from service.api import routes, stream
+from service.api.auth import on_refusal
 from service.api.errors import error_body, on_http_error, on_input_error, on_validation_error
 from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
 from service.inference import InferenceWorker, QueueFullError
+from service.inference.admission import Admission, OverloadedError
 from service.metrics import ServiceMetrics
 from service.path_json import compile_renderer
 from service.predictor import ModelIdentity, Predictor
 from service.session import InputError, SessionConfig
 from service.session.store import SessionStore
 from service.settings import ServiceSettings
+from service.tenants import (
+    Defaults,
+    KeyRing,
+    RateLimiter,
+    RateLimitError,
+    UnauthorizedError,
+    log,
+)
 
 GZIP_MIN_BYTES = 1024  # answers from this size on are gzipped for clients that accept it
 
@@ -40,9 +47,11 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     """A FastAPI app serving ``settings.model_path`` (or an already loaded ``model``).
 
     The model is loaded (ValueError on a missing, corrupt or mismatched one), the worker
-    started and the model warmed up when the app starts (lifespan), not at import.
+    started and the model warmed up when the app starts (lifespan), not at import. The
+    keys are read here (ValueError on a key file that is missing or does not parse).
     """
     metrics = ServiceMetrics()
+    keys = key_ring(settings)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -52,8 +61,14 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
         torch.set_num_threads(settings.torch_threads)
         loaded = (model or load_exported(settings.model_path)).split_rows(settings.inference_parts)
         predictor = build_predictor(settings, loaded, metrics)
+        predictor.store.owner_limit = keys.max_sessions
         app.state.predictor, app.state.store = predictor, predictor.store
+        app.state.admission = Admission(
+            predictor.worker, settings.deadline_ms / 1e3, settings.retry_after_s
+        )
         predictor.worker.start()
+        if keys.open:
+            log.warning(OPEN_MODE_WARNING, settings.host, settings.port)
         if settings.warmup:
             await warm_up(predictor)
         try:
@@ -68,12 +83,15 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
         description="Online multimodal trajectory prediction; see docs/service.md.",
     )
     app.state.settings, app.state.metrics = settings, metrics
+    app.state.keys, app.state.limiter = keys, RateLimiter(settings.key_burst_s)
     app.include_router(routes.router)
     app.include_router(stream.router)
     app.add_exception_handler(RequestValidationError, on_validation_error)
     app.add_exception_handler(HTTPException, on_http_error)
     app.add_exception_handler(InputError, on_input_error)
     app.add_exception_handler(QueueFullError, _on_queue_full)
+    for refusal in (UnauthorizedError, RateLimitError, OverloadedError):
+        app.add_exception_handler(refusal, on_refusal)
     # Inside the metrics, so that the latency includes compressing; smaller answers (an
     # error, a pending list) are not worth it.
     app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_BYTES)
@@ -82,6 +100,18 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     if settings.replica_name:
         app.add_middleware(ReplicaHeader, name=settings.replica_name)
     return app
+
+
+OPEN_MODE_WARNING = (
+    "citf: OPEN MODE: no API keys are configured (CITF_API_KEYS_FILE, CITF_API_KEYS); "
+    "anyone who reaches %s:%d can read, advance and delete every session"
+)
+
+
+def key_ring(settings: ServiceSettings) -> KeyRing:
+    """The configured keys (none: the open mode) with the settings' default limits."""
+    defaults = Defaults(settings.key_max_sessions, settings.key_rate_per_s)
+    return KeyRing(list(settings.api_keys), settings.api_keys_file, defaults)
 
 
 def build_predictor(
@@ -105,17 +135,16 @@ def build_predictor(
         torch_threads=settings.torch_threads,
         observe=metrics.observe_batch,
     )
-    identity = model_identity(model.path)
+    identity = model_identity(model)
     metrics.model_info.info(
         {"name": identity.name, "version": identity.version, "kind": str(m["model_kind"])}
     )
     return Predictor(model, identity, config, store, worker, metrics, settings.max_history_points)
 
 
-def model_identity(path: Path) -> ModelIdentity:
-    """The directory name and the first 12 hex digits of the model file's SHA-256."""
-    digest = hashlib.sha256((path / MODEL_FILE).read_bytes()).hexdigest()[:12]
-    return ModelIdentity(path.resolve().name, digest)
+def model_identity(model: ExportedModel) -> ModelIdentity:
+    """The directory name and the model's version (a hash of its file and manifest)."""
+    return ModelIdentity(model.path.resolve().name, model.version)
 
 
 async def warm_up(predictor: Predictor, passes: int = 4) -> None:

@@ -2,11 +2,16 @@
 
     citf export CHECKPOINT --out models/NAME
     citf export --untrained [--kind citf|citf-scene|lstm|cv|ca] [--ablation A..F] --out models/NAME
+    citf export --refresh-manifest --out models/NAME
 
 ``--untrained`` exports a freshly initialised model (seeded, identity normalisation): the
 service's tests need an exported model before any training exists. Its manifest says so
 (``training_summary.untrained``); its predictions are meaningless, except for the physics
 baselines ``cv`` and ``ca``, which have nothing to train.
+
+``--refresh-manifest`` rewrites the manifest of an exported model in today's format (file
+hashes, output signature) without touching its model files; the model rebuilt from the old
+manifest must reproduce ``model.ts``'s outputs, else it is refused.
 """
 
 from __future__ import annotations
@@ -40,6 +45,11 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="with --untrained: initialisation seed")
     p.add_argument("--force", action="store_true", help="overwrite an existing exported model")
+    p.add_argument(
+        "--refresh-manifest",
+        action="store_true",
+        help="rewrite --out's manifest.json in today's format; the model files stay as they are",
+    )
     p.add_argument(
         "--program", action="store_true", help="also write model.pt2 (torch.export), see docs"
     )
@@ -94,10 +104,29 @@ def _cross_validated(path: Path) -> dict[str, Any]:
     return {"cross_validated": {"recipe": recipe, "domains": domains}}
 
 
+def _refresh(args: argparse.Namespace) -> int:
+    """Handler of ``--refresh-manifest``: the manifest rewritten, the model checked by the
+    loader afterwards."""
+    from citf_core.model import load_exported
+    from citf_core.model.export import refresh_manifest
+
+    if args.untrained or args.checkpoint is not None or args.program or args.cv_report:
+        raise CliError("--refresh-manifest takes only --out (the exported model directory)")
+    try:
+        refresh_manifest(args.out)
+        loaded = load_exported(args.out)
+    except ValueError as exc:
+        raise CliError(f"cannot refresh {args.out}: {one_line(exc)}") from exc
+    print(f"refreshed {args.out / 'manifest.json'} (version {loaded.version})")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Handler: build or load the model, export it, print where it went."""
     from citf_core.model import count_parameters, export_model, load_checkpoint
 
+    if args.refresh_manifest:
+        return _refresh(args)
     if args.untrained == (args.checkpoint is not None):
         raise CliError("give either CHECKPOINT or --untrained (exactly one)")
     if (args.out / "manifest.json").exists() and not args.force:

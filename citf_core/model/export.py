@@ -23,7 +23,15 @@ from torch import nn
 
 from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
 from citf_core.features.config import FEATURE_SCHEMA_VERSION, FeatureConfig
+from citf_core.io import atomic_path
 from citf_core.model.inputs import WINDOW_INPUT_FIELDS, wants_scene
+from citf_core.model.integrity import (
+    MODEL_HASH_KEY,
+    OUTPUT_SIGNATURE_KEY,
+    PROGRAM_HASH_KEY,
+    file_sha256,
+    output_signature,
+)
 from citf_core.model.params import count_parameters
 from citf_core.model.prediction import MODE_NAMES, SINGLE_MODE_NAMES
 from citf_core.model.registry import model_config, model_kind, model_normalization
@@ -52,6 +60,8 @@ def build_manifest(
         # what a caller builds for it, and the order of forward's arguments
         "input_form": input_form(model),
         "input_signature": list(input_signature(model)),
+        # the shapes of its outputs ("B" targets); the loader checks them on a forward pass
+        OUTPUT_SIGNATURE_KEY: output_signature(n_modes, config.future_steps),
         "model_config": config.to_dict(),
         "parameter_count": count_parameters(model),
         "feature_schema_version": FEATURE_SCHEMA_VERSION,
@@ -125,6 +135,45 @@ def export_model(
     if program:
         export_program(model, out)
         manifest["program_file"] = PROGRAM_FILE
-    # manifest last: a directory with a manifest always has the model it describes
-    (out / MANIFEST_FILE).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    _write_manifest(out, manifest)
     return out
+
+
+def refresh_manifest(out_dir: str | Path) -> Path:
+    """Rewrite ``out_dir/manifest.json`` in today's format for the model files beside it,
+    which are not touched: the model is rebuilt from the old manifest (kind, config,
+    statistics) with ``model.ts``'s weights and must reproduce its outputs; training
+    summary, metrics and the torch version that wrote the file are kept. A manifest
+    recording another file's hash is refused."""
+    from citf_core.model.integrity import check_same_outputs, rebuild_from_manifest, run_probe
+    from citf_core.model.loader import load_script, manifest_probe, read_manifest
+
+    out = Path(out_dir)
+    if not (out / MODEL_FILE).is_file():
+        raise ValueError(f"{out}: no {MODEL_FILE} to describe")
+    old = read_manifest(out)
+    recorded = old.get(MODEL_HASH_KEY)
+    if recorded is not None and recorded != file_sha256(out / MODEL_FILE):
+        raise ValueError(f"{out / MANIFEST_FILE} describes another {MODEL_FILE}; export it again")
+    module = load_script(out / MODEL_FILE)
+    model = rebuild_from_manifest(old, module)
+    probe = manifest_probe(old, wants_scene(module))
+    check_same_outputs(run_probe(module, probe), run_probe(model, probe))
+    manifest = build_manifest(model, old.get("training_summary"), old.get("metrics"))
+    manifest["torch_version"] = old.get("torch_version", manifest["torch_version"])
+    if "program_file" in old:
+        manifest["program_file"] = old["program_file"]
+    _write_manifest(out, manifest)
+    return out
+
+
+def _write_manifest(out: Path, manifest: dict[str, Any]) -> None:
+    """Record the hashes of the model files, then write the manifest: last, so that a
+    directory with a manifest always has the model it describes."""
+    from citf_core.model.program import PROGRAM_FILE
+
+    manifest[MODEL_HASH_KEY] = file_sha256(out / MODEL_FILE)
+    if manifest.get("program_file") == PROGRAM_FILE:
+        manifest[PROGRAM_HASH_KEY] = file_sha256(out / PROGRAM_FILE)
+    with atomic_path(out / MANIFEST_FILE) as partial:
+        partial.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")

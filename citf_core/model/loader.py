@@ -5,7 +5,9 @@ or model, a manifest whose feature schema version differs from the running code'
 when the caller names the feature configuration it will compute, a manifest recording
 another one: features computed differently from training would be silently wrong. So is a
 sampler configuration that is not valid or not on the model's time grid (windows cut
-differently from training).
+differently from training). It also refuses a model file that is not the one its manifest
+describes (:mod:`citf_core.model.integrity`: the file's hash, the recorded kind, config and
+output shapes, checked with one forward pass on a synthetic input).
 Callers that compute what the model asks for read :attr:`ExportedModel.features`.
 """
 
@@ -28,6 +30,19 @@ from citf_core.model.export import (
     MODEL_FILE,
 )
 from citf_core.model.inputs import predict, wants_scene
+from citf_core.model.integrity import (
+    MODEL_HASH_KEY,
+    PROGRAM_HASH_KEY,
+    check_file_hash,
+    check_grid,
+    check_outputs,
+    check_same_outputs,
+    check_signature,
+    model_version,
+    probe_input,
+    rebuild_from_manifest,
+    run_probe,
+)
 from citf_core.model.prediction import Prediction
 from citf_core.scene import SceneBatch
 
@@ -70,6 +85,11 @@ class ExportedModel:
         """The sample maker's configuration the model was trained with: the manifest's
         ``sampler_config``; for older manifests the training summary's, else its grid."""
         return manifest_sampler(self.manifest)
+
+    @property
+    def version(self) -> str:
+        """12 hex digits that change with the model file or any field of its manifest."""
+        return model_version(self.manifest)
 
     @property
     def mode_names(self) -> tuple[str, ...]:
@@ -180,6 +200,8 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
         raise ValueError(f"manifest feature_config is not valid: {exc}") from exc
     manifest_sampler(manifest)
     _check_modes(manifest["n_modes"], manifest["mode_names"])
+    check_grid(manifest)
+    check_signature(manifest)
     if feature_config is None:
         return
     expected = feature_config.to_dict()
@@ -209,23 +231,59 @@ def load_exported(
     manifest = read_manifest(root)
     check_compatible(manifest, feature_config)
     if runtime == "export":
-        from citf_core.model.program import load_program
-
-        form = manifest.get("input_form", "windows")
-        program = load_program(root, form, int(manifest["history_steps"]))
-        return ExportedModel(module=program, manifest=manifest, path=root)  # type: ignore[arg-type]
+        return _load_program(root, manifest)
     model_file = root / MODEL_FILE
     if not model_file.is_file():
         raise ValueError(f"{root}: no {MODEL_FILE}")
+    check_file_hash(manifest, MODEL_HASH_KEY, model_file)
+    module = load_script(model_file)
+    _check_form(manifest, module, model_file)
+    verify_model(module, manifest)
+    return ExportedModel(module=module, manifest=manifest, path=root)
+
+
+def load_script(model_file: Path) -> torch.jit.ScriptModule:
+    """``torch.jit.load`` of a file, in eval mode; ValueError when it is not a model."""
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=JIT_DEPRECATION, category=DeprecationWarning)
             module = torch.jit.load(str(model_file), map_location="cpu")
     except Exception as exc:  # torch raises RuntimeError and others for a corrupt archive
         raise ValueError(f"{model_file}: cannot load TorchScript model: {exc}") from exc
-    module.eval()
-    _check_form(manifest, module, model_file)
-    return ExportedModel(module=module, manifest=manifest, path=root)
+    return module.eval()
+
+
+def verify_model(module: torch.nn.Module, manifest: dict[str, Any]) -> None:
+    """ValueError unless ``module`` is the model ``manifest`` records: rebuilt from the
+    manifest's kind, config and statistics with the module's weights, it gives the module's
+    outputs on a synthetic input, and those have the manifest's shapes."""
+    probe = manifest_probe(manifest, wants_scene(module))
+    scripted = run_probe(module, probe)
+    check_outputs(scripted, manifest, probe.size)
+    eager = run_probe(rebuild_from_manifest(manifest, module), probe)
+    check_same_outputs(scripted, eager)
+
+
+def manifest_probe(manifest: dict[str, Any], scene: bool) -> Batch | SceneBatch:
+    """The synthetic input of :func:`citf_core.model.integrity.probe_input` on the
+    manifest's sampler grid and neighbour count."""
+    sampler = manifest_sampler(manifest)
+    return probe_input(scene, sampler.history_steps, sampler.max_neighbors)
+
+
+def _load_program(root: Path, manifest: dict[str, Any]) -> ExportedModel:
+    """The ``torch.export`` program beside the manifest, its hash and output shapes checked."""
+    from citf_core.model.program import PROGRAM_FILE, load_program
+
+    file = root / PROGRAM_FILE
+    if file.is_file():
+        check_file_hash(manifest, PROGRAM_HASH_KEY, file)
+    form = manifest.get("input_form", "windows")
+    program = load_program(root, form, int(manifest["history_steps"]))
+    exported = ExportedModel(module=program, manifest=manifest, path=root)  # type: ignore[arg-type]
+    probe = manifest_probe(manifest, exported.scene)
+    check_outputs(run_probe(program, probe), manifest, probe.size)
+    return exported
 
 
 def _check_form(manifest: dict[str, Any], module: torch.nn.Module, model_file: Path) -> None:

@@ -159,10 +159,18 @@ def test_export_records_the_training_samples_features(tmp_path: Path) -> None:
     assert load_exported(out).features == FeatureConfig(ttc_max_s=8.0)
 
 
+def _garbage_with_its_hash(path: Path) -> None:
+    from citf_core.model.integrity import file_sha256
+
+    (path / "model.ts").write_bytes(b"not a zip")
+    _edit_manifest(path, model_sha256=file_sha256(path / "model.ts"))
+
+
 @pytest.mark.parametrize(
     ("damage", "message"),
     [
-        (lambda p: (p / "model.ts").write_bytes(b"not a zip"), "cannot load TorchScript"),
+        (lambda p: (p / "model.ts").write_bytes(b"not a zip"), "is not the model its manifest"),
+        (_garbage_with_its_hash, "cannot load TorchScript"),
         (lambda p: (p / "model.ts").unlink(), "no model.ts"),
         (lambda p: (p / "manifest.json").write_text("{truncated"), "corrupt manifest"),
         (lambda p: (p / "manifest.json").unlink(), "no manifest.json"),
