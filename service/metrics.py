@@ -51,6 +51,17 @@ class ServiceMetrics:
         self.tracked_vehicles = Gauge("citf_tracked_vehicles", "Vehicles tracked", registry=r)
         self.queue_depth = Gauge("citf_queue_depth", "Jobs in the inference queue", registry=r)
         self.model_info = Info("citf_model", "The loaded model", registry=r)
+        # per tenant: the label is the key's configured name, never the key or a session
+        self.tenant_requests = Counter(
+            "citf_tenant_requests", "Requests and stream messages by tenant and status",
+            ["tenant", "status"], registry=r,
+        )  # fmt: skip
+        self.tenant_sessions = Gauge(
+            "citf_tenant_sessions", "Live sessions by tenant", ["tenant"], registry=r
+        )
+        self.expected_wait = Gauge(
+            "citf_expected_wait_seconds", "Admission's expected wait for the model", registry=r
+        )
 
     def observe_batch(self, size: int, inference_s: float) -> None:
         """Called by the inference worker after each forward pass."""

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, field_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+from service.tenants import KeyEntry
 
 
 class ServiceSettings(BaseSettings):
@@ -40,11 +43,41 @@ class ServiceSettings(BaseSettings):
     log_level: Literal["critical", "error", "warning", "info", "debug"] = "info"
     # Behind a load balancer: answers carry ``X-Replica: <name>`` (empty: no header).
     replica_name: str = Field("", max_length=64, pattern=r"^[A-Za-z0-9._:-]*$")
+    # Tenants (docs/service.md, "Security model"): API keys as SHA-256 hashes, from a JSON
+    # file re-read when it changes and/or this variable's JSON list; none: the open mode.
+    api_keys_file: Path | None = None
+    api_keys: Annotated[list[KeyEntry], NoDecode] = []
+    require_keys: bool = False  # refuse to start in the open mode
+    key_max_sessions: int = Field(32, ge=1)  # per tenant, unless its entry says
+    key_rate_per_s: float = Field(100.0, gt=0)  # requests and stream messages per tenant
+    key_burst_s: float = Field(2.0, gt=0)  # seconds of the rate a tenant may spend at once
+    # Browser origins a WebSocket may come from (a request without Origin is not a browser's)
+    ws_origins: Annotated[list[str], NoDecode] = []  # comma-separated; * allows any
+    # A request whose expected wait for the model exceeds this is refused (503) at once
+    deadline_ms: float = Field(200.0, gt=0, le=60_000)
 
     @field_validator("log_level", mode="before")
     @classmethod
     def _lower(cls, value: object) -> object:
         return value.lower() if isinstance(value, str) else value
+
+    @field_validator("api_keys", mode="before")
+    @classmethod
+    def _key_list(cls, value: object) -> object:
+        """The environment gives a JSON list (the key file's form)."""
+        if not isinstance(value, str):
+            return value
+        try:
+            return json.loads(value) if value.strip() else []
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"not a JSON list of keys: {exc}") from exc
+
+    @field_validator("ws_origins", mode="before")
+    @classmethod
+    def _comma_list(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [part.strip().rstrip("/") for part in value.split(",") if part.strip()]
+        return value
 
     @field_validator("model_path")
     @classmethod
@@ -52,3 +85,9 @@ class ServiceSettings(BaseSettings):
         if not str(value).strip():
             raise ValueError("model_path must not be empty")
         return value
+
+    @model_validator(mode="after")
+    def _keys_if_required(self) -> ServiceSettings:
+        if self.require_keys and self.api_keys_file is None and not self.api_keys:
+            raise ValueError("require_keys is set but neither api_keys_file nor api_keys is")
+        return self

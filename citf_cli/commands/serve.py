@@ -59,7 +59,8 @@ def load_settings(args: argparse.Namespace) -> Any:
     except ValidationError as exc:
         first = exc.errors()[0]
         field = ".".join(str(p) for p in first["loc"])
-        raise CliError(f"invalid setting {field} (CITF_{field.upper()}): {first['msg']}") from exc
+        what = f"invalid setting {field} (CITF_{field.upper()})" if field else "invalid settings"
+        raise CliError(f"{what}: {first['msg']}") from exc
 
 
 def _check_listen(host: str, port: int) -> None:
@@ -165,7 +166,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise CliError(f"cannot serve model {settings.model_path}: {exc}") from exc
     _check_listen(settings.host, settings.port)
-    app = create_app(settings, model)
+    try:
+        app = create_app(settings, model)
+    except ValueError as exc:  # the key file: missing, or not a list of keys
+        raise CliError(f"cannot serve: {exc}") from exc
     # Process-wide acts belong to the process, not to create_app (tests build many apps):
     # malloc keeps freed memory, so a request's 0.1-1 MB arrays stop page-faulting
     # (docs/performance.md); what is loaded so far (torch, the model, FastAPI) lives as

@@ -6,10 +6,13 @@ from typing import Annotated
 
 from fastapi import Depends, Header, Request
 
+from service.api.schemas import PredictRequest
+from service.inference.admission import Admission
 from service.metrics import ServiceMetrics
 from service.predictor import Predictor
 from service.session import InputError
 from service.session.store import SessionStore
+from service.tenants import KeyRing
 
 
 class SessionHeaderError(InputError):
@@ -30,6 +33,12 @@ def check_session_header(header: str | None, session_id: str | None, where: str)
         )
 
 
+def request_targets(body: PredictRequest) -> int:
+    """The most targets the request can hand the model (its targets, else its vehicles):
+    what admission counts it for."""
+    return len(body.targets) if body.targets is not None else len(body.vehicles)
+
+
 def _predictor(request: Request) -> Predictor:
     return request.app.state.predictor
 
@@ -42,6 +51,14 @@ def _metrics(request: Request) -> ServiceMetrics:
     return request.app.state.metrics
 
 
+def _admission(request: Request) -> Admission:
+    return request.app.state.admission
+
+
+def _keys(request: Request) -> KeyRing:
+    return request.app.state.keys
+
+
 def _session_header(x_session_id: Annotated[str | None, Header()] = None) -> str | None:
     return x_session_id
 
@@ -50,3 +67,5 @@ PredictorDep = Annotated[Predictor, Depends(_predictor)]
 StoreDep = Annotated[SessionStore, Depends(_store)]
 MetricsDep = Annotated[ServiceMetrics, Depends(_metrics)]
 SessionHeaderDep = Annotated[str | None, Depends(_session_header)]
+AdmissionDep = Annotated[Admission, Depends(_admission)]
+KeysDep = Annotated[KeyRing, Depends(_keys)]

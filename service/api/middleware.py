@@ -58,7 +58,8 @@ async def _too_large(send: Send, max_bytes: int) -> None:
 
 
 class RequestMetrics:
-    """Latency histogram by route template and status, and the request counter."""
+    """Latency histogram by route template and status, the request counter, and the
+    requests by tenant (the name the auth dependency leaves in the request's state)."""
 
     def __init__(self, app: ASGIApp, metrics: ServiceMetrics) -> None:
         self.app = app
@@ -86,6 +87,9 @@ class RequestMetrics:
             )
             if status >= 500:
                 self.metrics.errors.labels(kind=f"http_{status}").inc()
+            tenant = scope.get("state", {}).get("tenant")
+            if tenant is not None:
+                self.metrics.tenant_requests.labels(tenant=tenant, status=str(status)).inc()
 
 
 def _route(scope: Scope) -> str:

@@ -4,6 +4,8 @@ Requests hand their targets in through a bounded queue and await a future; the t
 takes the first job, gathers more for at most ``max_wait_s`` or until ``max_batch``
 targets, runs one forward pass and hands each job its rows. The event loop never runs
 the model, and a full queue is refused at once (the API answers 503 with Retry-After).
+Every pass feeds the measured cost of forward passes (:class:`ForwardCost`), from which
+:meth:`InferenceWorker.expected_wait_s` tells admission how long a new job would wait.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from citf_core.batch import INPUT_FIELDS, Batch
 from citf_core.model import ExportedModel
 from citf_core.runtime import flush_subnormals
 from citf_core.scene import SceneBatch, concat_scenes
+from service.inference.cost import ForwardCost
 
 PREDICTION_FIELDS = ("mu_m", "sigma_m", "rho", "mode_prob", "lateral_prob", "longitudinal_prob")
 
@@ -73,6 +76,8 @@ class InferenceWorker:
         self._queue: queue.Queue[_Job | None] = queue.Queue(maxsize=queue_size)
         self._thread = threading.Thread(target=self._run, name="citf-inference", daemon=True)
         self._carry: _Job | None = None
+        self.cost = ForwardCost()
+        self._running: tuple[float, int] | None = None  # (started, targets) of the pass
 
     @property
     def depth(self) -> int:
@@ -83,6 +88,18 @@ class InferenceWorker:
     def full(self) -> bool:
         """The queue holds ``queue_size`` jobs: a submit now would be refused."""
         return self._queue.full()
+
+    def expected_wait_s(self, targets_ahead: int) -> float:
+        """Seconds before a job submitted now starts its forward pass: what is left of the
+        pass in progress, then passes for ``targets_ahead`` rows (those of the requests
+        admitted before it, the running pass's among them), at the measured cost."""
+        running, left = self._running, 0.0
+        if running is not None:
+            started, n = running
+            spent = time.perf_counter() - started
+            left = max(0.0, self.cost.seconds(n) - spent)
+            targets_ahead -= n
+        return left + self.cost.seconds(targets_ahead)
 
     @property
     def alive(self) -> bool:
@@ -147,9 +164,14 @@ class InferenceWorker:
         """One forward pass for the jobs; any exception fails them all (see _run)."""
         started = time.perf_counter()
         batch = _concat([j.batch for j in jobs])
-        pred = self.model.predict(batch)
+        self._running = (started, batch.size)
+        try:
+            pred = self.model.predict(batch)
+        finally:
+            self._running = None
         arrays = {name: getattr(pred, name).numpy() for name in PREDICTION_FIELDS}
         inference_s = time.perf_counter() - started
+        self.cost.observe(batch.size, inference_s)
         if self.observe is not None:
             self.observe(batch.size, inference_s)
         start = 0

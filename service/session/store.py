@@ -13,6 +13,7 @@ from service.session.session import Session
 # (owner, session id): every tenant has its own namespace of session ids, so one tenant
 # can neither reach another's session nor learn that an id is taken
 SessionKey = tuple[str, str]
+OPEN_OWNER = "open"  # the one tenant of the open mode (no keys configured)
 OwnerLimit = Callable[[str], "int | None"]
 
 
@@ -59,7 +60,7 @@ class SessionStore:
         with self.lock:
             return len(self._sessions)
 
-    def get(self, session_id: str, owner: str = "") -> Session:
+    def get(self, session_id: str, owner: str = OPEN_OWNER) -> Session:
         """The owner's live session ``session_id``; UnknownSessionError (404) if it has
         none of that id (another owner's session of that id included)."""
         session = self.find(session_id, owner)
@@ -67,13 +68,13 @@ class SessionStore:
             raise UnknownSessionError("session_id", f"no session {session_id!r}")
         return session
 
-    def find(self, session_id: str, owner: str = "") -> Session | None:
+    def find(self, session_id: str, owner: str = OPEN_OWNER) -> Session | None:
         """The owner's live session or None."""
         with self.lock:
             self.expire()
             return self._sessions.get((owner, session_id))
 
-    def put(self, session_id: str, session: Session, owner: str = "") -> None:
+    def put(self, session_id: str, session: Session, owner: str = OPEN_OWNER) -> None:
         """Store a session built elsewhere (a resumed one) under ``session_id`` for
         ``owner``; SessionLimitError (429) when the owner's or the store's limit is reached
         and no session may be evicted to make room."""
@@ -89,7 +90,7 @@ class SessionStore:
             self._sessions[key] = session
             self.touch(session_id, owner)
 
-    def touch(self, session_id: str, owner: str = "") -> None:
+    def touch(self, session_id: str, owner: str = OPEN_OWNER) -> None:
         """Mark the session as used now."""
         key = (owner, session_id)
         with self.lock:
@@ -97,7 +98,7 @@ class SessionStore:
                 self._last_used.pop(key, None)
                 self._last_used[key] = self.clock()
 
-    def delete(self, session_id: str, owner: str = "") -> None:
+    def delete(self, session_id: str, owner: str = OPEN_OWNER) -> None:
         """Remove the owner's session; UnknownSessionError (404) if it has none."""
         with self.lock:
             self.get(session_id, owner)
