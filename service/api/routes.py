@@ -9,6 +9,7 @@ from fastapi.responses import JSONResponse
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from service.api.auth import TenantDep
+from service.api.autoware import AutowarePredictRequest, AutowarePredictResponse
 from service.api.deps import (
     AdmissionDep,
     KeysDep,
@@ -19,7 +20,6 @@ from service.api.deps import (
     check_session_header,
     request_targets,
 )
-from service.api.autoware import AutowarePredictRequest, AutowarePredictResponse
 from service.api.json import json_response
 from service.api.schemas import (
     ErrorResponse,
