@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import copy
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from citf_core.model import ExportedModel
 from service.api.autoware import AutowarePredictRequest
 from service.autoware import (
     autoware_field,
@@ -24,6 +26,8 @@ from service.autoware import (
     world_to_body,
     yaw_from_quaternion,
 )
+from tests.service.conftest import make_client
+from tests.service.test_auth import KEY_A, KEY_B, bearer, entries
 
 ROUTE = "/v1/predict/autoware"
 
@@ -309,3 +313,14 @@ def test_a_stale_stamp_is_refused_and_the_session_kept(client: TestClient) -> No
     assert r.status_code == 409 and r.json()["error"]["field"] == "header.stamp"
     info = client.get("/v1/sessions/keep").json()
     assert info["snapshots"] == 1 and info["last_timestamp"] == 5.0
+
+
+def test_keys_and_session_owners_hold_for_the_autoware_route(
+    model_dir: Path, model: ExportedModel
+) -> None:
+    sent = body(3.0, scene(3.0), session_id="owned")
+    with make_client(model_dir, model, api_keys=entries()) as c:
+        assert c.post(ROUTE, json=sent).status_code == 401
+        assert c.post(ROUTE, json=sent, headers=bearer(KEY_A)).status_code == 200
+        assert c.get("/v1/sessions/owned", headers=bearer(KEY_B)).status_code == 404
+        assert c.get("/v1/sessions/owned", headers=bearer(KEY_A)).json()["snapshots"] == 1
