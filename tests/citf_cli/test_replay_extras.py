@@ -41,3 +41,29 @@ def test_only_known_third_party_modules_become_user_errors() -> None:
         raise ModuleNotFoundError("No module named 'websockets'", name="websockets")
     with pytest.raises(ModuleNotFoundError), needs_extras():  # a bug of ours stays a bug
         raise ModuleNotFoundError("No module named 'citf_core.nope'", name="citf_core.nope")
+
+
+def run_blocked(blocked: tuple[str, ...], argv: list[str]) -> subprocess.CompletedProcess[str]:
+    script = SERVICE_ONLY.replace('("pandas", "pyarrow", "tqdm", "commonroad")', repr(blocked))
+    return subprocess.run(
+        [sys.executable, "-c", script, *argv], capture_output=True, text=True, cwd=ROOT,
+        timeout=120,
+    )  # fmt: skip
+
+
+def test_a_bag_replays_without_pandas_and_without_rosbags_names_the_data_extra(
+    tmp_path: Path,
+) -> None:
+    from tests.citf_core.data.bags import write_bag
+
+    bag = write_bag(tmp_path / "bag", seconds=0.5)
+    argv = ["replay", str(bag), "--url", "http://127.0.0.1:9", "--no-progress"]
+    # Read without the table readers: it gets as far as the (absent) service.
+    proc = run_blocked(("pandas", "pyarrow", "tqdm", "commonroad"), argv)
+    assert proc.returncode == 2 and "no request succeeded" in proc.stderr, proc.stderr
+    for missing, extra in (("rosbags", "data"), ("mcap", "data")):
+        record = ["--record", str(tmp_path / "out.mcap")]
+        proc = run_blocked((missing,), argv + record)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+        assert f"pip install 'citf[{extra}]'" in proc.stderr and missing in proc.stderr
