@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from citf_core.sampling.grid import resample
+from service.session.jump import jumped
 from service.session.observation import Observation, VehicleId
 from service.session.track import VehicleTrack
 
@@ -23,8 +24,9 @@ class TrackPlan:
     """The new grid steps of one vehicle after an observation at ``t_s``.
 
     ticks: (G,) int64 grid indices emitted (increasing); values: (G, 7). ``restart`` means
-    a fresh track replaces the old one (first sighting, or back after more than the
-    maximum gap). ``values_now``: (7,) the raw observation with derived parts filled.
+    a fresh track replaces the old one (first sighting, back after more than the maximum
+    gap, or a position its motion cannot reach: :mod:`service.session.jump`).
+    ``values_now``: (7,) the raw observation with derived parts filled.
     """
 
     vehicle_id: VehicleId
@@ -50,7 +52,12 @@ def plan_observation(
     max_gap_s: float,
 ) -> TrackPlan:
     """The plan of one observation; ``scene_tick`` is the session's last stepped grid index."""
-    restart = track is None or track.last_t_s is None or t_s - track.last_t_s > max_gap_s
+    restart = (
+        track is None
+        or track.last_t_s is None
+        or t_s - track.last_t_s > max_gap_s
+        or jumped(obs, t_s, track)
+    )
     base = VehicleTrack(history_steps) if restart or track is None else track.copy()
     heading_raw = math.nan if obs.heading_rad is None else float(obs.heading_rad)
     unwrapped, correction = base.unwrap_heading(heading_raw)

@@ -117,8 +117,11 @@ def state(session: Session) -> tuple[object, ...]:
             TooLargeError,
             "vehicles",
         ),
-        (  # no velocity sent, and a position 1,000 km on: a derived speed of 1e7 m/s
-            lambda s: Snapshot(s.timestamp_s + 0.1, (Observation(0, 1e6, 0.0), *s.vehicles[1:])),
+        (  # no velocity sent, and a position 1 m on a microsecond later: 1e6 m/s derived
+            lambda s: Snapshot(
+                s.timestamp_s + 1e-6,
+                (Observation(0, s.vehicles[0].x_m + 1.0, s.vehicles[0].y_m), *s.vehicles[1:]),
+            ),
             InputError,
             "vehicles[0].x",
         ),
