@@ -63,26 +63,18 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler: load, plan the sessions, replay, print (and write) the summary."""
+    """Handler: load, plan the sessions, replay (and record), print the summary."""
     if args.sessions < 1:
         raise CliError(f"--sessions must be >= 1, not {args.sessions}")
     if args.record is not None and args.sessions != 1:
         raise CliError(f"--record writes one session, not {args.sessions} (--sessions 1)")
     with needs_extras():
-        from service.client import ReplayConfig, run_replay, summarize
-        from service.client.replay import plan_sessions
+        from service.client import run_replay, summarize
 
         source = load_source(args.recording, args.format, args.topic)
+    config, plans = _plan(args, source.recordings)
+    with needs_extras():
         recorder = _recorder(args.record, source)
-    try:
-        config = ReplayConfig(args.url, args.transport, args.speed, args.rate, args.timeout,
-                              api_key=args.api_key)  # fmt: skip
-        plans = plan_sessions(source.recordings, args.sessions, args.rate, args.offset,
-                              args.duration)  # fmt: skip
-    except ValueError as exc:
-        if recorder is not None:
-            recorder.close()
-        raise CliError(str(exc)) from exc
     total = sum(len(p.scenes) for p in plans)
     try:
         result = asyncio.run(
@@ -93,13 +85,27 @@ def run(args: argparse.Namespace) -> int:
             recorder.close()
     summary = summarize(result)
     print("\n".join(summary.lines()))
-    if args.record is not None:
-        print(f"recorded {recorder.messages if recorder else 0} messages to {args.record}")
+    if recorder is not None:
+        print(f"recorded {recorder.messages} messages to {args.record}")
     if args.json_out is not None:
         args.json_out.write_text(json.dumps(summary.as_dict(), indent=2) + "\n")
     if summary.requests and summary.ok == 0:
         raise CliError(f"no request succeeded against {args.url} (errors: {summary.errors})")
     return 0
+
+
+def _plan(args: argparse.Namespace, recordings: list[Any]) -> tuple[Any, list[Any]]:
+    """The replay's configuration and sessions; a CliError saying which option is wrong."""
+    from service.client import ReplayConfig
+    from service.client.replay import plan_sessions
+
+    try:
+        config = ReplayConfig(args.url, args.transport, args.speed, args.rate, args.timeout,
+                              api_key=args.api_key)  # fmt: skip
+        plans = plan_sessions(recordings, args.sessions, args.rate, args.offset, args.duration)
+    except ValueError as exc:
+        raise CliError(str(exc)) from exc
+    return config, plans
 
 
 @contextlib.contextmanager
