@@ -17,7 +17,7 @@ import numpy as np
 
 from citf_core.crossval.fold import RESULT_FILE, fold_dir
 from citf_core.crossval.protocol import Protocol
-from citf_core.crossval.report import RATIO_KEYS, by_group
+from citf_core.crossval.report import RATIO_KEYS, by_group, load_result
 from citf_core.evaluation.accumulate import STAT_COLUMNS
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.reporting.cv_tables import interval_text
@@ -35,7 +35,7 @@ def _scored(
         path = fold_dir(run, f) / RESULT_FILE
         if not path.is_file():
             raise ValueError(f"{run}: fold {f} has no result; compare scored folds only")
-        results.append(np.load(path))
+        results.append(load_result(path))
     names = np.concatenate([r[f"{domain}/recordings"] for r in results])
     return names, np.concatenate([r[f"{domain}/model"] for r in results])
 

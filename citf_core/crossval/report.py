@@ -11,12 +11,13 @@ import numpy as np
 
 from citf_core.crossval.fold import COST_FILE, RESULT_FILE, fold_dir
 from citf_core.crossval.protocol import Protocol, Recipe
-from citf_core.evaluation.accumulate import STAT_COLUMNS, report_of_sums
+from citf_core.evaluation.accumulate import aligned_stats, report_of_sums
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import natural_key, recording_group
 from citf_core.reporting.cv_tables import interval_text
 
 RATIO_KEYS = ("rmse_m", "ade_m", "fde_m", "min_ade_m", "min_fde_m")
+_NONE: dict[str, Any] = {"value": None, "ci": [None, None]}
 
 
 def by_group(
@@ -75,6 +76,22 @@ def _per_fold(results: list[Any], folds: list[int], domain: str) -> list[dict[st
     return rows
 
 
+def load_result(path: Path) -> dict[str, np.ndarray]:
+    """A fold's result file with its statistics in this version's columns (a metric added
+    since the file was written reads null; see ``aligned_stats``)."""
+    with np.load(path) as z:
+        columns = z["columns"].tolist()
+        try:
+            return {
+                k: aligned_stats(z[k], columns) if k.endswith(("/model", "/reference")) else z[k]
+                for k in z.files
+            }
+        except ValueError as exc:
+            raise ValueError(
+                f"{path.parent}: {exc}; written by another version, remove it"
+            ) from exc
+
+
 def cv_report(
     protocol: Protocol,
     recipe: Recipe,
@@ -84,10 +101,7 @@ def cv_report(
     wall_s: float,
 ) -> dict[str, Any]:
     """The JSON report of the folds ``folds`` (all k unless screening) under ``out_dir``."""
-    results = [np.load(fold_dir(out_dir, f) / RESULT_FILE) for f in folds]
-    for f, r in zip(folds, results, strict=True):
-        if tuple(r["columns"].tolist()) != STAT_COLUMNS:
-            raise ValueError(f"{fold_dir(out_dir, f)}: written by another version; remove it")
+    results = [load_result(fold_dir(out_dir, f) / RESULT_FILE) for f in folds]
     costs = [json.loads((fold_dir(out_dir, f) / COST_FILE).read_text()) for f in folds]
     domains = [d.name for d in protocol.domains]
     return {
@@ -109,6 +123,7 @@ def markdown_summary(report: dict[str, Any]) -> str:
     lines = []
     for name, d in report["domains"].items():
         m, r = d["metrics"], d["ratio_to_cv"]
+        ece = m.get("maneuver_ece", {})  # absent from reports written before these metrics
         rmse = " / ".join(interval_text(m["rmse_m"][h]) for h in m["rmse_m"])
         points = " / ".join(str(p) for p in d["points_at_horizon"].values())
         lines.append(
@@ -116,6 +131,10 @@ def markdown_summary(report: dict[str, Any]) -> str:
             f"  RMSE 1-5 s {rmse} m\n"
             f"  ADE {interval_text(m['ade_m'])} m, FDE {interval_text(m['fde_m'])} m, "
             f"minADE {interval_text(m['min_ade_m'])} m\n"
+            f"  MR 2 m {interval_text(m.get('miss_rate_2m', _NONE), 3)}, "
+            f"brier-minFDE {interval_text(m.get('brier_min_fde_m', _NONE))} m, "
+            f"ECE lat / lon {interval_text(ece.get('lateral', _NONE), 3)} / "
+            f"{interval_text(ece.get('longitudinal', _NONE), 3)}\n"
             f"  / CV: RMSE 5 s {interval_text(r['rmse_m']['5'], 3)}, "
             f"ADE {interval_text(r['ade_m'], 3)}"
         )

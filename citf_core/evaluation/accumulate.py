@@ -14,17 +14,29 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from citf_core.evaluation.calibration import (
+    BIN_FIELDS,
+    N_BINS,
+    confidence_bins,
+    expected_calibration_error,
+)
 from citf_core.evaluation.metrics import (
     HORIZONS_S,
     ade_fde,
+    brier_min_fde_m,
     displacement_m,
+    min_fde_mode,
     min_over_modes,
+    missed,
     mixture_nll_per_point,
 )
 from citf_core.model.prediction import Prediction
 
+MISS_THRESHOLD_M = 2.0
+MANEUVER_HEADS = ("lateral", "longitudinal")
 # Columns of a statistics row: per horizon the squared error and whether the point was
-# observed, then per-target terms and the target count.
+# observed, then per-target terms (with the maneuver heads' calibration bins) and, last,
+# the target count.
 STAT_COLUMNS = (
     *(f"sq_err_{h}s" for h in HORIZONS_S),
     *(f"seen_{h}s" for h in HORIZONS_S),
@@ -35,9 +47,13 @@ STAT_COLUMNS = (
     "nll",
     "lateral_correct",
     "longitudinal_correct",
+    "missed_2m",
+    "brier_min_fde_m",
+    *(f"{head}_bin{k}_{f}" for head in MANEUVER_HEADS for k in range(N_BINS) for f in BIN_FIELDS),
     "targets",
 )
 _COL = {name: i for i, name in enumerate(STAT_COLUMNS)}
+_BINS = {head: _COL[f"{head}_bin0_n"] for head in MANEUVER_HEADS}  # first column of each
 
 
 def target_stats(
@@ -71,6 +87,13 @@ def target_stats(
         pred.longitudinal_prob.argmax(1) == longitudinal
     ).double()
     out[:, _COL["targets"]] = 1.0
+    min_fde, best = min_fde_mode(pred, future_xy_m, future_mask)
+    best_prob = pred.mode_prob.gather(1, best[:, None])[:, 0]
+    out[:, _COL["missed_2m"]] = missed(min_fde.double(), MISS_THRESHOLD_M)
+    out[:, _COL["brier_min_fde_m"]] = brier_min_fde_m(min_fde.double(), best_prob.double())
+    for head, label in (("lateral", lateral), ("longitudinal", longitudinal)):
+        bins = confidence_bins(getattr(pred, f"{head}_prob"), label)  # (B, K, 3)
+        out[:, _BINS[head] : _BINS[head] + N_BINS * len(BIN_FIELDS)] = bins.reshape(len(bins), -1)
     out[~keep] = 0.0
     return out.numpy()
 
@@ -100,7 +123,29 @@ def metrics_of_sums(sums: np.ndarray) -> dict[str, Any]:
                 "lateral": per_target("lateral_correct"),
                 "longitudinal": per_target("longitudinal_correct"),
             },
+            "miss_rate_2m": per_target("missed_2m"),
+            "brier_min_fde_m": per_target("brier_min_fde_m"),
+            "maneuver_ece": {head: _ece(s, head) for head in MANEUVER_HEADS},
         }
+
+
+def _ece(sums: np.ndarray, head: str) -> np.ndarray:
+    """ECE of one maneuver head from summed statistics (..., len(STAT_COLUMNS))."""
+    start = _BINS[head]
+    bins = sums[..., start : start + N_BINS * len(BIN_FIELDS)]
+    return expected_calibration_error(bins.reshape(*bins.shape[:-1], N_BINS, len(BIN_FIELDS)))
+
+
+def aligned_stats(stats: np.ndarray, columns: list[str]) -> np.ndarray:
+    """Statistics (..., len(columns)) written with ``columns`` (a fold result of ``citf cv``)
+    as (..., len(STAT_COLUMNS)): a column the file lacks (a metric added since) is NaN, so
+    its metric reads null and the others are unchanged; an unknown column is refused."""
+    unknown = [c for c in columns if c not in _COL]
+    if unknown:
+        raise ValueError(f"statistics columns {unknown[:3]} are not this version's")
+    out = np.full((*stats.shape[:-1], len(STAT_COLUMNS)), np.nan)
+    out[..., [_COL[c] for c in columns]] = stats
+    return out
 
 
 def report_of_sums(sums: np.ndarray) -> dict[str, Any]:
@@ -110,7 +155,10 @@ def report_of_sums(sums: np.ndarray) -> dict[str, Any]:
     if not sums[_COL["targets"]]:  # no target: ratios over zero targets report 0
         for key in ("ade_m", "fde_m", "min_ade_m", "min_fde_m", "nll"):
             metrics[key] = 0.0
+        for key in ("miss_rate_2m", "brier_min_fde_m"):
+            metrics[key] = 0.0
         metrics["maneuver_accuracy"] = {"lateral": 0.0, "longitudinal": 0.0}
+        metrics["maneuver_ece"] = {"lateral": 0.0, "longitudinal": 0.0}
     return {
         **metrics,
         "samples": int(sums[_COL["targets"]]),

@@ -42,3 +42,24 @@ def mixture_nll_per_point(pred: Prediction, true_xy_m: Tensor, mask: Tensor) -> 
     """(B,) -log p(future) of the mixture, divided by the observed points (nats/point)."""
     nll = target_mixture_nll(pred, true_xy_m, mask)
     return nll / mask.sum(dim=-1).clamp(min=1).to(nll.dtype)
+
+
+def min_fde_mode(pred: Prediction, true_xy_m: Tensor, mask: Tensor) -> tuple[Tensor, Tensor]:
+    """Per-target (B,) minFDE over the M modes and (B,) the index of the mode that has it
+    (the first of equals), at each target's last observed point."""
+    err = displacement_m(pred.mu_m, true_xy_m[:, None])  # (B, M, F)
+    _, fde = ade_fde(err, mask[:, None].expand_as(err))
+    best = fde.min(dim=1)
+    return best.values, best.indices
+
+
+def missed(min_fde_m: Tensor, threshold_m: float = 2.0) -> Tensor:
+    """(B,) 1.0 where no mode ends within ``threshold_m`` of the truth (Argoverse's miss:
+    minFDE > 2 m); the mean over targets is the miss rate MR."""
+    return (min_fde_m > threshold_m).to(min_fde_m.dtype)
+
+
+def brier_min_fde_m(min_fde_m: Tensor, best_prob: Tensor) -> Tensor:
+    """(B,) Argoverse 2's brier-minFDE: minFDE plus (1 - p)^2, p the probability the model
+    gave the mode with the minFDE (a right mode given little probability costs)."""
+    return min_fde_m + (1.0 - best_prob) ** 2

@@ -133,13 +133,17 @@ def markdown_table(result: dict[str, Any]) -> str:
     head = (
         "| model | samples | "
         + " | ".join(f"RMSE {h} s" for h in rmse)
-        + " | ADE | FDE | minADE | minFDE | NLL | lat acc | lon acc |"
+        + " | ADE | FDE | minADE | minFDE | MR 2 m | brier-minFDE | NLL | lat acc | lon acc"
+        + " | lat ECE | lon ECE |"
     )
     sep = "|" + "---|" * (head.count("|") - 1)
     acc = result["maneuver_accuracy"]
     cells = [result.get("model", "?"), str(result["samples"]), *(f"{v:.2f}" for v in rmse.values())]
-    cells += [f"{result[k]:.2f}" for k in ("ade_m", "fde_m", "min_ade_m", "min_fde_m", "nll")]
-    cells += [f"{acc['lateral']:.3f}", f"{acc['longitudinal']:.3f}"]
+    cells += [f"{result[k]:.2f}" for k in ("ade_m", "fde_m", "min_ade_m", "min_fde_m")]
+    cells += [f"{result['miss_rate_2m']:.3f}", f"{result['brier_min_fde_m']:.2f}"]
+    cells += [f"{result['nll']:.2f}", f"{acc['lateral']:.3f}", f"{acc['longitudinal']:.3f}"]
+    ece = result["maneuver_ece"]
+    cells += [f"{ece['lateral']:.3f}", f"{ece['longitudinal']:.3f}"]
     return "\n".join([head, sep, "| " + " | ".join(cells) + " |"])
 
 

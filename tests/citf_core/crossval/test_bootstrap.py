@@ -25,6 +25,9 @@ def _recordings(n: int, seed: int = 0, scale: float = 1.0) -> np.ndarray:
         stats[r, COL["ade_m"]] = float(err.sum())
         stats[r, COL["fde_m"]] = float((5 * err).sum())
         stats[r, COL["targets"]] = windows
+        for head in ("lateral", "longitudinal"):  # every window sure (bin 9), right 9 in 10
+            stats[r, COL[f"{head}_bin9_n"]] = stats[r, COL[f"{head}_bin9_confidence"]] = windows
+            stats[r, COL[f"{head}_bin9_correct"]] = 0.9 * windows
     return stats
 
 

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import torch
 
 from citf_core.evaluation import MetricSums
-from citf_core.evaluation.metrics import ade_fde
+from citf_core.evaluation.accumulate import STAT_COLUMNS, aligned_stats, metrics_of_sums
+from citf_core.evaluation.metrics import ade_fde, brier_min_fde_m, min_fde_mode, missed
 from citf_core.model.prediction import Prediction
 
 
@@ -79,3 +81,39 @@ def test_targets_without_future_are_skipped() -> None:
         torch.zeros(1, dtype=torch.long),
     )
     assert sums.result()["samples"] == 0
+
+
+def test_miss_and_brier_min_fde_by_hand() -> None:
+    f = 25
+    truth = torch.zeros(2, f, 2)
+    mu = torch.zeros(2, 2, f, 2)
+    mu[0, 0, -1, 0], mu[0, 1, -1, 0] = 1.5, 4.0  # target 0: mode 0 ends 1.5 m off (a hit)
+    mu[1, 0, -1, 0], mu[1, 1, -1, 0] = 5.0, 3.0  # target 1: best ends 3 m off (a miss)
+    pred = _prediction(mu, [0.8, 0.2])
+    mask = torch.ones(2, f, dtype=torch.bool)
+    min_fde, best = min_fde_mode(pred, truth, mask)
+    assert min_fde.tolist() == [1.5, 3.0] and best.tolist() == [0, 1]
+    assert missed(min_fde).tolist() == [0.0, 1.0]
+    assert missed(min_fde, threshold_m=1.0).tolist() == [1.0, 1.0]
+    brier = brier_min_fde_m(min_fde, torch.tensor([0.8, 0.2]))
+    assert brier.tolist() == pytest.approx([1.5 + 0.2**2, 3.0 + 0.8**2])
+    sums = MetricSums()
+    sums.add(pred, truth, mask, torch.tensor([0, 1]), torch.tensor([1, 1]))
+    r = sums.result()
+    assert r["miss_rate_2m"] == pytest.approx(0.5)
+    assert r["brier_min_fde_m"] == pytest.approx((1.54 + 3.64) / 2)
+    # both targets: lateral sure of keep (1.0), right once; longitudinal sure, right twice
+    assert r["maneuver_ece"] == pytest.approx({"lateral": 0.5, "longitudinal": 0.0})
+
+
+def test_statistics_of_an_older_version_read_null_for_the_new_metrics() -> None:
+    old_columns = [c for c in STAT_COLUMNS if not c.startswith(("missed", "brier", "lateral_bin",
+                                                                 "longitudinal_bin"))]  # fmt: skip
+    full = np.arange(len(STAT_COLUMNS), dtype=np.float64) + 1.0
+    old = full[[STAT_COLUMNS.index(c) for c in old_columns]]
+    aligned = aligned_stats(old[None], old_columns)[0]
+    now, then = metrics_of_sums(full), metrics_of_sums(aligned)
+    assert then["ade_m"] == now["ade_m"] and then["rmse_m"] == now["rmse_m"]
+    assert np.isnan(then["miss_rate_2m"]) and np.isnan(then["maneuver_ece"]["lateral"])
+    with pytest.raises(ValueError, match="not this version"):
+        aligned_stats(old[None], [*old_columns[:-1], "a_column_from_elsewhere"])
