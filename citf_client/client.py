@@ -31,6 +31,7 @@ from citf_client.transport import (
 )
 
 TransportName = Literal["http", "ws"]
+DEFAULT_LIMITS = httpx.Limits(max_connections=100, max_keepalive_connections=20)  # httpx's
 
 
 def check_url(url: str) -> str:
@@ -70,12 +71,14 @@ class CitfClient:
 
     def __init__(
         self, url: str, *, api_key: str | None = None, timeout_s: float = 10.0,
-        limits: httpx.Limits | None = None,
+        limits: httpx.Limits | None = None, http_transport: httpx.BaseTransport | None = None,
     ) -> None:  # fmt: skip
+        """``http_transport``: httpx's, e.g. ``httpx.MockTransport`` in tests."""
         self.url, self.timeout_s = check_url(url), _check_timeout(timeout_s)
         self.headers = _headers(api_key)
         self.http = httpx.Client(base_url=url, timeout=timeout_s, headers=self.headers,
-                                 limits=limits or httpx.Limits())  # fmt: skip
+                                 transport=http_transport,
+                                 limits=limits or DEFAULT_LIMITS)  # fmt: skip
 
     def predict(
         self, timestamp: float, vehicles: Sequence[VehicleLike], *,
@@ -125,11 +128,15 @@ class AsyncCitfClient:
     def __init__(
         self, url: str, *, api_key: str | None = None, timeout_s: float = 10.0,
         limits: httpx.Limits | None = None,
+        http_transport: httpx.AsyncBaseTransport | None = None,
     ) -> None:  # fmt: skip
+        """``http_transport``: httpx's, e.g. ``httpx.ASGITransport(app)`` for an in-process
+        app."""
         self.url, self.timeout_s = check_url(url), _check_timeout(timeout_s)
         self.headers = _headers(api_key)
         self.http = httpx.AsyncClient(base_url=url, timeout=timeout_s, headers=self.headers,
-                                      limits=limits or httpx.Limits())  # fmt: skip
+                                      transport=http_transport,
+                                      limits=limits or DEFAULT_LIMITS)  # fmt: skip
 
     async def predict(
         self, timestamp: float, vehicles: Sequence[VehicleLike], *,

@@ -107,8 +107,9 @@ def test_the_api_key_goes_with_every_request_and_handshake() -> None:
         seen.append(request.headers.get("Authorization"))
         return httpx.Response(401, json={"error": {"kind": "auth", "field": "", "message": "no"}})
 
-    client = CitfClient("http://127.0.0.1:9", api_key="s3cret")
-    client.http._transport = httpx.MockTransport(handler)
+    client = CitfClient(
+        "http://127.0.0.1:9", api_key="s3cret", http_transport=httpx.MockTransport(handler)
+    )
     with client, pytest.raises(CitfError, match="401"):
         client.predict(0.0, road(0.0))
     assert seen == ["Bearer s3cret"]
