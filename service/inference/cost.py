@@ -1,23 +1,25 @@
-"""What a forward pass costs: seconds per target, the median over the recent passes.
+"""What a forward pass costs: seconds per target, the upper quartile of the recent passes.
 
 The inference worker feeds it every pass; admission asks it how long the model needs for
-the targets ahead of a new request. The median, not a mean, so that the passes in which
+the targets ahead of a new request. A quantile, not a mean, so that the passes in which
 TorchScript compiles or re-specialises for a new batch size (tens of times a typical
-pass) do not hold the estimate up for the passes after them; the first passes of a
-process are those compiling ones (the warm-up's, where it runs) and are left out.
+pass) do not hold the estimate up for the passes after them; the upper quartile, not the
+median, and a short window, so that a machine slowed by other load raises the estimate
+within a few passes. The first passes of a process are compiling ones (the warm-up's,
+where it runs) and are left out.
 """
 
 from __future__ import annotations
 
-import statistics
 import threading
 from collections import deque
 
 
 class ForwardCost:
-    """Median seconds per target of the last ``window`` passes, after the first ``skip``."""
+    """Upper quartile of the seconds per target of the last ``window`` passes, after the
+    first ``skip``."""
 
-    def __init__(self, window: int = 32, skip: int = 2) -> None:
+    def __init__(self, window: int = 16, skip: int = 2) -> None:
         self._lock = threading.Lock()
         self._per_target: deque[float] = deque(maxlen=window)
         self._skip = skip
@@ -33,7 +35,8 @@ class ForwardCost:
     def per_target_s(self) -> float:
         """Seconds per target; 0 before any pass counts (nothing is known to wait for)."""
         with self._lock:
-            return statistics.median(self._per_target) if self._per_target else 0.0
+            costs = sorted(self._per_target)
+        return costs[(3 * len(costs)) // 4] if costs else 0.0
 
     def seconds(self, targets: int) -> float:
         """Model time for ``targets`` rows."""
