@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from fastapi.testclient import TestClient
 from prometheus_client.parser import text_string_to_metric_families
 
@@ -101,3 +102,14 @@ def test_a_non_boolean_fallback_is_refused_naming_it(client: TestClient) -> None
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "kinematic_fallback"
     assert client.get("/v1/sessions/av-17").status_code == 404  # nothing was created
+
+
+def test_between_ticks_the_kinematic_path_starts_from_the_snapshot_itself(
+    client: TestClient,
+) -> None:
+    for t in (0.0, 0.1):  # 0.1 s: between the 5 Hz ticks, the model's pass is reused
+        body = {"session_id": "tick", "timestamp": t, "vehicles": vehicles(t, 1)}
+        answer = client.post("/v1/predict", json=body).json()
+    first = answer["objects"][0]["predicted_paths"][0]["path"][0]
+    assert first["t"] == 0.2
+    assert first["x"] == pytest.approx(20.0 * 0.1 + 20.0 * 0.2, abs=1e-6)  # x(0.1) + v 0.2 s
