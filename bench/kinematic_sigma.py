@@ -94,7 +94,7 @@ def _at_seconds(pair: tuple[np.ndarray, np.ndarray], dt_s: float) -> list[tuple[
     step = round(1.0 / dt_s)
     return [
         (round(float(a), 2), round(float(c), 2))
-        for a, c in zip(*(p[step - 1 :: step] for p in pair))
+        for a, c in zip(*(p[step - 1 :: step] for p in pair), strict=True)
     ]
 
 
