@@ -108,7 +108,8 @@ def _compare(args: argparse.Namespace) -> int:
             raise CliError(f"--compare {run}: no such run folder")
     try:
         protocol = Protocol.from_file(args.protocol, folds=args.folds)
-        report = compare_runs(protocol, *args.compare, folds=_fold_list(args.run_folds))
+        run_a, run_b = args.compare
+        report = compare_runs(protocol, run_a, run_b, folds=_fold_list(args.run_folds))
     except (ValueError, TypeError, KeyError) as exc:
         raise CliError(one_line(exc)) from exc
     print(markdown_comparison(report))
