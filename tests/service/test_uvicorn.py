@@ -20,7 +20,7 @@ def server(model_dir: Path) -> Iterator[str]:
 
 def test_real_server_predicts_and_reports_metrics(server: str) -> None:
     with httpx.Client(base_url=server, timeout=10) as c:
-        assert c.get("/healthz").json() == {"status": "ok"}
+        assert c.get("/healthz").json() == {"status": "ok", "auth": "open"}
         for b in stream_bodies("real"):
             r = c.post("/v1/predict", json=b)
             assert r.status_code == 200
