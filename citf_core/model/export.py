@@ -142,9 +142,10 @@ def export_model(
 def refresh_manifest(out_dir: str | Path) -> Path:
     """Rewrite ``out_dir/manifest.json`` in today's format for the model files beside it,
     which are not touched: the model is rebuilt from the old manifest (kind, config,
-    statistics) with ``model.ts``'s weights and must reproduce its outputs; training
-    summary, metrics and the torch version that wrote the file are kept. A manifest
-    recording another file's hash is refused."""
+    statistics; config fields added since take their defaults) with ``model.ts``'s
+    weights and must reproduce its outputs; training summary, metrics and the torch
+    version that wrote the file are kept. A manifest recording another file's hash is
+    refused."""
     from citf_core.model.integrity import check_same_outputs, rebuild_from_manifest, run_probe
     from citf_core.model.loader import load_script, manifest_probe, read_manifest
 
@@ -156,7 +157,7 @@ def refresh_manifest(out_dir: str | Path) -> Path:
     if recorded is not None and recorded != file_sha256(out / MODEL_FILE):
         raise ValueError(f"{out / MANIFEST_FILE} describes another {MODEL_FILE}; export it again")
     module = load_script(out / MODEL_FILE)
-    model = rebuild_from_manifest(old, module)
+    model = rebuild_from_manifest(old, module, fill_defaults=True)
     probe = manifest_probe(old, wants_scene(module))
     check_same_outputs(run_probe(module, probe), run_probe(model, probe))
     manifest = build_manifest(model, old.get("training_summary"), old.get("metrics"))

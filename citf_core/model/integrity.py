@@ -108,16 +108,31 @@ def check_grid(manifest: dict[str, Any]) -> None:
             )
 
 
-def rebuild_from_manifest(manifest: dict[str, Any], module: nn.Module) -> nn.Module:
+def rebuild_from_manifest(
+    manifest: dict[str, Any], module: nn.Module, fill_defaults: bool = False
+) -> nn.Module:
     """The eager model the manifest records (kind, config, statistics) holding ``module``'s
-    weights; ValueError when they do not fit (another kind or size of model)."""
+    weights; ValueError when they do not fit (another kind or size of model).
+
+    ``fill_defaults`` takes today's defaults for config fields the record lacks (written
+    before they existed): only for refreshing a manifest, whose caller then checks that
+    the model so built reproduces the file's outputs."""
     from citf_core.model.checkpoint import rebuild_model
     from citf_core.model.params import count_parameters
 
     kind = manifest["model_kind"]
     _check_kind(manifest, module)
+    config = dict(manifest["model_config"])
+    defaults = _default_config(kind)
+    if fill_defaults:
+        config = {**defaults, **config}
+    missing = sorted(set(defaults) - set(config))
+    if missing:
+        raise ValueError(
+            f"manifest model_config lacks {missing} (written before they existed): {REFRESH_HINT}"
+        )
     try:
-        model = rebuild_model(kind, dict(manifest["model_config"]), manifest.get("normalization"))
+        model = rebuild_model(kind, config, manifest.get("normalization"))
         model.load_state_dict(module.state_dict())
     except (TypeError, ValueError, RuntimeError, KeyError) as exc:
         name = getattr(module, "original_name", type(module).__name__)
@@ -131,6 +146,14 @@ def rebuild_from_manifest(manifest: dict[str, Any], module: nn.Module) -> nn.Mod
             f"manifest parameter_count {recorded} is not the model's {count_parameters(model)}"
         )
     return model.eval()
+
+
+def _default_config(kind: str) -> dict[str, Any]:
+    """Today's default config of ``kind`` as a record ({} for an unknown kind)."""
+    from citf_core.model.registry import CONFIG_CLASSES
+
+    cls = CONFIG_CLASSES.get(kind)
+    return {} if cls is None else dict(cls().to_dict())
 
 
 def _check_kind(manifest: dict[str, Any], module: nn.Module) -> None:

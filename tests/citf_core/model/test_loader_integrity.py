@@ -4,6 +4,7 @@ forward pass on a synthetic input); the version follows the file and the manifes
 
 from __future__ import annotations
 
+import copy
 import json
 import shutil
 from pathlib import Path
@@ -162,3 +163,15 @@ def test_the_shipped_manifest_is_what_refresh_writes(tmp_path: Path) -> None:
     refresh_manifest(shipped)
     assert _manifest(shipped) == _manifest(SHIPPED)
     assert load_exported(SHIPPED).manifest["model_sha256"] == file_sha256(SHIPPED / "model.ts")
+
+
+def test_a_config_field_added_since_export_is_filled_by_refresh_only(tmp_path: Path) -> None:
+    out = _export(tmp_path, "citf")
+    written = _manifest(out)
+    manifest = copy.deepcopy(written)
+    del manifest["model_config"]["velocity_prior"]  # as if the field came after the export
+    _write(out, manifest)
+    with pytest.raises(ValueError, match=r"lacks \['velocity_prior'\] .*--refresh-manifest"):
+        load_exported(out)
+    refresh_manifest(out)  # its default reproduces the file's outputs
+    assert _manifest(out) == written
