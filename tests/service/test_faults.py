@@ -121,3 +121,22 @@ def test_a_teleport_in_a_scene_model_session(scene_client: TestClient) -> None:
     answer = _post(scene_client, bodies[JUMP_AT])
     _assert_restarted(answer, 0)
     _unflagged(answer, [1, 2, 3, 4])
+
+
+def test_a_teleport_inside_a_sent_history_restarts_that_vehicle(client: TestClient) -> None:
+    """The resume form: histories of positions only, one with a 10 km jump in them."""
+    ts = [round(0.1 * f, 1) for f in range(35)]
+    vehicles = []
+    for i in range(3):
+        history = [{"t": t, "x": 15.0 * i + 20.0 * t, "y": 3.5 * i} for t in ts[:-1]]
+        if i == 1:
+            for point in history[20:]:
+                point["x"] += 10_000.0  # was a 422 for the whole request
+        now = {"id": i, "x": 15.0 * i + 20.0 * ts[-1], "y": 3.5 * i, "history": history}
+        now["x"] += 10_000.0 if i == 1 else 0.0
+        vehicles.append(now)
+    answer = _post(client, {"timestamp": ts[-1], "vehicles": vehicles})
+    assert 1 not in _model_objects(answer)  # its track restarted 1.4 s ago, in the history
+    mine = [o for o in answer["objects"] if o["object_id"] == 1]
+    assert all(o["maneuver_probabilities"] is None for o in mine)
+    _unflagged(answer, [0, 2])
