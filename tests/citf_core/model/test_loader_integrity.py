@@ -175,3 +175,13 @@ def test_a_config_field_added_since_export_is_filled_by_refresh_only(tmp_path: P
         load_exported(out)
     refresh_manifest(out)  # its default reproduces the file's outputs
     assert _manifest(out) == written
+
+
+def test_the_program_file_is_checked_against_its_hash(tmp_path: Path) -> None:
+    out = export_model(build_model("cv"), tmp_path / "cv", program=True)
+    assert _manifest(out)["program_sha256"] == file_sha256(out / "model.pt2")
+    assert load_exported(out, runtime="export").manifest["model_kind"] == "cv"
+    other = export_model(build_model("ca"), tmp_path / "ca", program=True)
+    shutil.copyfile(other / "model.pt2", out / "model.pt2")
+    with pytest.raises(ValueError, match=r"model\.pt2 is not the model its manifest describes"):
+        load_exported(out, runtime="export")
