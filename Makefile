@@ -58,6 +58,13 @@ train-default: setup
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
 		--cv-report $(DEFAULT_RUN)/cv.json
+	$(MAKE) shipped-quality
+
+# The numbers tests/citf_core/evaluation/test_shipped_model.py holds the shipped model to
+# (three real scenes, about a minute).
+.PHONY: shipped-quality
+shipped-quality: setup
+	$(BIN)/python tests/citf_core/evaluation/test_shipped_model.py
 
 # US-101 split by scene number (validation 3, 6, 12; test 15, 16) for the single-split
 # experiments below, which predate the cross-validated protocol.
