@@ -30,6 +30,7 @@ from citf_core.training.loss import MultiTaskLoss
 
 STATE_FILE, LAST_FILE, BEST_FILE, METRICS_FILE = "state.pt", "last.pt", "best.pt", "metrics.csv"
 SUMMARY_FILE = "summary.json"
+LOG_INTERVAL_S = 30.0  # off a terminal: one progress line per interval
 RUN_FILES = (STATE_FILE, LAST_FILE, BEST_FILE, METRICS_FILE, SUMMARY_FILE)  # what a run writes
 
 
@@ -152,15 +153,16 @@ class Trainer:
         order = shard(perm, self.world)
         mse_only = self.epoch < self.cfg.mse_pretrain_epochs
         total, count = 0.0, 0
-        # In a log file (no TTY) a bar line every 30 s is enough.
-        interval = 0.1 if sys.stderr.isatty() else 30.0
+        # A bar on a terminal; in a log file (no TTY) carriage-return redraws would pile up
+        # in one line, so a plain line every LOG_INTERVAL_S instead.
+        tty = sys.stderr.isatty()
         bar = tqdm(
             range(steps),
             desc=f"epoch {self.epoch + 1}",
-            disable=not self.world.is_main,
+            disable=not (self.world.is_main and tty),
             leave=False,
-            mininterval=interval,
         )
+        logged = time.monotonic()
         for i in bar:
             idx = order[i * self.cfg.batch_size : (i + 1) * self.cfg.batch_size]
             batch = train.batch_for(idx, self.scene).to(self.world.device)
@@ -175,6 +177,14 @@ class Trainer:
             total, count = total + float(loss.detach()), count + 1
             postfix = {"loss": f"{total / count:.3f}", "lr": f"{self.sched.get_last_lr()[0]:.1e}"}
             bar.set_postfix(postfix, refresh=False)
+            if not tty and self.world.is_main and time.monotonic() - logged >= LOG_INTERVAL_S:
+                logged = time.monotonic()
+                print(
+                    f"epoch {self.epoch + 1}: step {i + 1}/{steps}, loss {postfix['loss']}, "
+                    f"lr {postfix['lr']}, {logged - start:.0f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
             if self._out_of_time(start):
                 break
         return all_mean(total / max(count, 1), self.world)

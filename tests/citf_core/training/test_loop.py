@@ -114,3 +114,22 @@ def test_init_from_samples_of_another_ttc_cap_is_refused(samples_dir: Path, tmp_
     (other / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(ValueError, match=r"ttc_max_s 10\.0, these have 8\.0"):
         train_run([other], [other], tmp_path / "x", _cfg(1), {}, init=tmp_path / "base" / "last.pt")
+
+
+def test_off_a_terminal_progress_is_plain_lines(
+    samples_dir: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import citf_core.training.loop as loop
+
+    monkeypatch.setattr(loop, "LOG_INTERVAL_S", 0.0)  # a line after every step
+    cfg = TrainConfig(epochs=1, batch_size=16, threads=1)
+    train = load_split(samples_dir, "train")
+    Trainer(new_model(cfg, TINY_CITF, train), cfg, tmp_path, World(), {}).fit(
+        train, load_split(samples_dir, "val")
+    )
+    err = capsys.readouterr().err  # captured: not a terminal
+    assert "\r" not in err
+    assert "epoch 1: step 1/" in err and "epoch 1/1: train loss" in err
