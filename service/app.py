@@ -19,12 +19,12 @@ from citf_core.model import ExportedModel, load_exported
 from citf_core.runtime import limit_blas_threads
 from citf_core.sampling import SamplerConfig
 from citf_core.scene import SceneBatch
-from service.api import routes, stream
+from service.api import live, routes, stream
 from service.api.auth import on_refusal
 from service.api.errors import error_body, on_http_error, on_input_error, on_validation_error
-from service.api.middleware import BodyLimit, ReplicaHeader, RequestMetrics
+from service.api.middleware import AdmissionGate, BodyLimit, ReplicaHeader, RequestMetrics
 from service.inference import InferenceWorker, QueueFullError
-from service.inference.admission import Admission, OverloadedError
+from service.inference.admission import Admission, OverloadedError, TimedExecutor
 from service.metrics import ServiceMetrics
 from service.path_json import compile_renderer
 from service.predictor import ModelIdentity, Predictor
@@ -60,11 +60,12 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
         compile_renderer()  # the path-to-JSON loop, likewise
         torch.set_num_threads(settings.torch_threads)
         loaded = (model or load_exported(settings.model_path)).split_rows(settings.inference_parts)
-        predictor = build_predictor(settings, loaded, metrics)
+        steps = TimedExecutor("citf-steps")
+        predictor = build_predictor(settings, loaded, metrics, steps)
         predictor.store.owner_limit = keys.max_sessions
         app.state.predictor, app.state.store = predictor, predictor.store
         app.state.admission = Admission(
-            predictor.worker, settings.deadline_ms / 1e3, settings.retry_after_s
+            predictor.worker, steps, settings.deadline_ms / 1e3, settings.retry_after_s
         )
         predictor.worker.start()
         if keys.open:
@@ -86,6 +87,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     app.state.keys, app.state.limiter = keys, RateLimiter(settings.key_burst_s)
     app.include_router(routes.router)
     app.include_router(stream.router)
+    app.include_router(live.router)
     app.add_exception_handler(RequestValidationError, on_validation_error)
     app.add_exception_handler(HTTPException, on_http_error)
     app.add_exception_handler(InputError, on_input_error)
@@ -95,6 +97,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
     # Inside the metrics, so that the latency includes compressing; smaller answers (an
     # error, a pending list) are not worth it.
     app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_BYTES)
+    app.add_middleware(AdmissionGate)  # inside the metrics: refusals are counted
     app.add_middleware(RequestMetrics, metrics=metrics)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     if settings.replica_name:
@@ -115,9 +118,13 @@ def key_ring(settings: ServiceSettings) -> KeyRing:
 
 
 def build_predictor(
-    settings: ServiceSettings, model: ExportedModel, metrics: ServiceMetrics
+    settings: ServiceSettings,
+    model: ExportedModel,
+    metrics: ServiceMetrics,
+    steps: TimedExecutor | None = None,
 ) -> Predictor:
-    """Sessions, store and worker configured from the settings and the model's manifest."""
+    """Sessions, store and worker configured from the settings and the model's manifest;
+    ``steps`` runs the session steps and renderings (timed for admission)."""
     m = model.manifest
     config = SessionConfig(  # the model's own training windows (or scenes)
         model.sampler, model.features, settings.max_gap_s, settings.max_vehicles, model.scene
@@ -139,7 +146,9 @@ def build_predictor(
     metrics.model_info.info(
         {"name": identity.name, "version": identity.version, "kind": str(m["model_kind"])}
     )
-    return Predictor(model, identity, config, store, worker, metrics, settings.max_history_points)
+    return Predictor(
+        model, identity, config, store, worker, metrics, settings.max_history_points, steps
+    )
 
 
 def model_identity(model: ExportedModel) -> ModelIdentity:

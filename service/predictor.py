@@ -19,6 +19,7 @@ from citf_core.model import ExportedModel
 from service.api.schemas import PredictRequest
 from service.inference import InferenceResult, InferenceWorker, QueueFullError
 from service.kinematic import PathRenderer, kinematic_objects, kinematic_targets
+from service.live import LiveFeed
 from service.metrics import ServiceMetrics
 from service.path_json import render_paths
 from service.responses import build_objects
@@ -97,6 +98,7 @@ class Predictor:
         worker: InferenceWorker,
         metrics: ServiceMetrics,
         max_history_points: int,
+        steps: ThreadPoolExecutor | None = None,
     ) -> None:
         self.model = model
         self.identity = identity
@@ -106,8 +108,10 @@ class Predictor:
         self.metrics = metrics
         self.max_history_points = max_history_points
         self._locks = SessionLocks()
+        self.live = LiveFeed()  # answers of the sessions a live view watches
         # one thread: session steps of different sessions would only contend for the GIL
-        self._steps = ThreadPoolExecutor(max_workers=1, thread_name_prefix="citf-steps")
+        # (``steps``: one the caller times, for admission)
+        self._steps = steps or ThreadPoolExecutor(max_workers=1, thread_name_prefix="citf-steps")
 
     async def predict(
         self,
@@ -128,7 +132,9 @@ class Predictor:
         if session_id is None:
             return await self._predict(request, None, owner, render)
         async with self._locks.hold(session_id):
-            return await self._predict(request, session_id, owner, render)
+            answer = await self._predict(request, session_id, owner, render)
+            self.live.publish(owner, session_id, request, answer)  # in order, in the lock
+            return answer
 
     async def _predict(
         self,

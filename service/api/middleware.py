@@ -1,4 +1,5 @@
-"""Pure ASGI middleware: body size limit (413), request metrics, the replica header."""
+"""Pure ASGI middleware: body size limit (413), admission (503), request metrics, the
+replica header."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from service.api.errors import error_body
 from service.api.json import dumps
 from service.metrics import ServiceMetrics
+from service.session import InputError
 
 
 class BodyLimit:
@@ -115,3 +117,41 @@ class ReplicaHeader:
             await send(message)
 
         await self.app(scope, receive, send_named)
+
+
+class AdmissionGate:
+    """Refuse ``POST /v1/predict`` with 503 before its body is parsed when the expected
+    wait is already over the deadline: under overload a refusal then costs the event loop
+    next to nothing (the route checks again, and counts the request's targets)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        admission = getattr(scope["app"].state, "admission", None) if "app" in scope else None
+        if (
+            admission is None
+            or scope["type"] != "http"
+            or scope["method"] != "POST"
+            or scope["path"] != "/v1/predict"
+        ):
+            await self.app(scope, receive, send)
+            return
+        try:
+            admission.check()
+        except InputError as exc:
+            scope["app"].state.metrics.errors.labels(kind=exc.kind).inc()
+            headers = getattr(exc, "headers", {})
+            await _send_error(send, exc.status, exc.kind, exc.field, exc.message, headers)
+            return
+        await self.app(scope, receive, send)
+
+
+async def _send_error(
+    send: Send, status: int, kind: str, field: str, message: str, extra: dict[str, str]
+) -> None:
+    payload = dumps(error_body(kind, field, message)).encode()
+    headers = [(b"content-type", b"application/json"), (b"content-length", b"%d" % len(payload))]
+    headers += [(k.lower().encode(), v.encode()) for k, v in extra.items()]
+    await send({"type": "http.response.start", "status": status, "headers": headers})
+    await send({"type": "http.response.body", "body": payload})
