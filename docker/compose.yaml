@@ -14,6 +14,12 @@ x-citf: &citf
   environment: &citf-env
     CITF_TORCH_THREADS: "1"
     CITF_LOG_LEVEL: info
+    # API keys (hashes only; docs/service.md, Security model): the directory is mounted,
+    # not the file, so that a key file replaced on the host is seen without a restart
+    CITF_API_KEYS_FILE: /etc/citf/keys/keys.json
+    CITF_REQUIRE_KEYS: "true"
+  volumes:
+    - ./keys:/etc/citf/keys:ro
   expose: ["8000"]
 
 services:
