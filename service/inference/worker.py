@@ -97,9 +97,9 @@ class InferenceWorker:
         if running is not None:
             started, n = running
             spent = time.perf_counter() - started
-            left = max(0.0, self.cost.seconds(n) - spent)
+            left = max(0.0, self.cost.seconds(n, self.max_batch) - spent)
             targets_ahead -= n
-        return left + self.cost.seconds(targets_ahead)
+        return left + self.cost.seconds(targets_ahead, self.max_batch)
 
     @property
     def alive(self) -> bool:

@@ -36,13 +36,17 @@ from tests.ops.servers import (
     wait_ready,
     wait_until,
 )
+from tests.requires import require
 
-pytestmark = [
-    pytest.mark.skipif(shutil.which("nginx") is None and not Path("/usr/sbin/nginx").exists(),
-                       reason="needs the nginx binary (apt-get install nginx; .ci/run does)"),
-    pytest.mark.skipif(shutil.which("prometheus") is None,
-                       reason="needs the prometheus binary (apt-get install prometheus)"),
-]  # fmt: skip
+
+@pytest.fixture(autouse=True)
+def _binaries() -> None:
+    """Skipped without nginx or prometheus, failed under CI (tests.requires)."""
+    nginx = shutil.which("nginx") is not None or Path("/usr/sbin/nginx").exists()
+    require(nginx, "the nginx binary (apt-get install nginx; .ci/run does)")
+    require(
+        shutil.which("prometheus") is not None, "the prometheus binary (apt-get install prometheus)"
+    )
 
 
 @dataclass

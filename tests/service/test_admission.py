@@ -35,19 +35,20 @@ __all__ = ["model_dir"]  # the fixture: one untrained exported model
 DEADLINE_MS, EXTRA_MS, TARGETS = 200.0, 80.0, 5
 
 
-def test_forward_cost_is_the_upper_quartile_per_target_after_the_compiling_passes() -> None:
+def test_forward_cost_is_a_robust_line_fitted_after_the_compiling_passes() -> None:
     cost = ForwardCost(window=8, skip=2)
-    assert cost.seconds(10) == 0.0  # nothing measured: nothing to wait for
+    assert cost.seconds(10, 64) == 0.0  # nothing measured: nothing to wait for
     for targets, seconds in ((5, 2.0), (16, 3.0)):  # compiling passes: left out
         cost.observe(targets, seconds)
     for targets in (10, 4, 20, 8, 10, 16, 2):
-        cost.observe(targets, 0.002 * targets)  # 2 ms a target
+        cost.observe(targets, 0.004 + 0.002 * targets)  # 4 ms a pass, 2 ms a target
     cost.observe(10, 0.5)  # one pass re-specialising for a new size
-    assert cost.per_target_s() == pytest.approx(0.002)
-    assert cost.seconds(64) == pytest.approx(0.128)
+    assert cost.line() == pytest.approx((0.004, 0.002))
+    assert cost.seconds(64, max_batch=64) == pytest.approx(0.132)  # one pass, not 64
+    assert cost.seconds(100, max_batch=64) == pytest.approx(0.208)  # two
     for _ in range(3):  # the machine slows down: a quarter of the window says so
-        cost.observe(10, 0.04)
-    assert cost.per_target_s() == pytest.approx(0.004)
+        cost.observe(10, 0.08)
+    assert cost.seconds(64, max_batch=64) > 0.15
 
 
 def test_a_refused_snapshot_runs_no_work_and_leaves_the_session(
@@ -60,8 +61,8 @@ def test_a_refused_snapshot_runs_no_work_and_leaves_the_session(
         admission = c.app.state.admission  # type: ignore[attr-defined]
         worker = admission.worker
         steps = _count(c, "citf_feature_update_seconds_count")
-        for _ in range(40):  # the model measured at 10 ms a target
-            worker.cost.observe(10, 0.1)
+        for targets in (5, 10, 20) * 6:  # the model measured at 10 ms a target
+            worker.cost.observe(targets, 0.01 * targets)
         admission.targets_admitted = 25  # 250 ms of work admitted before this request
         r = c.post("/v1/predict", json=bodies[3])
         assert r.status_code == 503 and r.headers["retry-after"] == "1"

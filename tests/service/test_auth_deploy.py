@@ -5,7 +5,6 @@ configuration) passes the key and the 401 through and does not publish /metrics.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -16,6 +15,7 @@ import yaml
 
 from service.tenants import hash_key
 from tests.ops.servers import DOCKER, free_port, start_nginx, start_replica, stop, wait_ready
+from tests.requires import require
 from tests.service.conftest import model_dir
 
 __all__ = ["model_dir"]  # the fixture: one untrained exported model
@@ -39,10 +39,7 @@ def _nginx_present() -> bool:
 
 @pytest.fixture(scope="module")
 def gateway(model_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    if not _nginx_present():
-        if os.environ.get("CI"):
-            pytest.fail("CI is set but nginx is not installed")
-        pytest.skip("needs nginx")
+    require(_nginx_present(), "the nginx binary (apt-get install nginx; .ci/run does)")
     tmp = tmp_path_factory.mktemp("auth-deploy")
     keys = json.dumps([{"name": "fleet", "sha256": hash_key(KEY)}])
     replica = start_replica(

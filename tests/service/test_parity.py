@@ -14,6 +14,7 @@ from citf_core.features import FeatureConfig
 from citf_core.model import ExportedModel
 from citf_core.sampling import SamplerConfig, grid_recording, make_samples
 from citf_core.sampling.frame import to_world_frame
+from tests.requires import require
 
 SCENE = (
     Path(__file__).resolve().parents[2]
@@ -48,8 +49,7 @@ def test_replayed_scene_matches_the_offline_pipeline(
     client: TestClient = request.getfixturevalue(prefix + "client")
     model: ExportedModel = request.getfixturevalue(prefix + "model")
     assert model.scene == (form == "scene")
-    if not SCENE.is_file():
-        pytest.skip(f"real US-101 scene not found at {SCENE} (shared data absent)")
+    require(SCENE.is_file(), f"the real US-101 scene at {SCENE} (shared data)")
     from citf_core.data.sources.commonroad import CommonRoadSource
 
     df = CommonRoadSource().load(SCENE)
