@@ -4,9 +4,10 @@ page, and the page drawing a session driven by the SDK in a real headless Chromi
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import importlib.util
 import json
 import math
-import os
 import shutil
 import threading
 import time
@@ -20,9 +21,10 @@ from fastapi.testclient import TestClient
 
 from citf_client import CitfClient
 from citf_core.model import ExportedModel
-from service.api.live import HEARTBEAT_S
+from service.api.live import HEARTBEAT_S, MAX_WATCHERS
 from service.api.schemas import PredictRequest
 from service.live import LiveFeed, heading_rad, live_message
+from tests.requires import require
 from tests.service.conftest import make_client, stream_bodies
 from tests.service.serve import running_server
 from tests.service.test_auth import KEY_A, KEY_B, bearer, entries
@@ -215,20 +217,76 @@ def test_the_feed_pushes_each_answer_and_never_changes_the_session(server_url: s
     assert feed.status == 200
 
 
+def test_an_autoware_session_is_watched_in_the_compact_form(server_url: str) -> None:
+    from tests.service.test_autoware import body, scene
+
+    with httpx.Client(base_url=server_url, headers=bearer(KEY_A)) as http:
+        first = http.post("/v1/predict/autoware", json=body(0.0, scene(0.0), session_id="aw"))
+        assert first.status_code == 200
+        feed = FeedReader(server_url, "aw", KEY_A)
+        feed.wait_for("watching", 10)
+        for k in range(1, 6):
+            r = http.post("/v1/predict/autoware", json=body(k / 10, scene(k / 10), session_id="aw"))
+            assert r.status_code == 200
+        deadline = time.monotonic() + 10
+        while not feed.events or feed.events[-1][1].get("stamp") != 0.5:
+            assert time.monotonic() < deadline, feed.events[-1:]
+            time.sleep(0.02)
+        message = feed.events[-1][1]
+        assert [v["heading"] for v in message["vehicles"]] == pytest.approx([0.0, math.pi / 2])
+        assert [v["length"] for v in message["vehicles"]] == [4.4, 4.4]
+        paths = [p for o in message["answer"]["objects"] for p in o["predicted_paths"]]
+        assert paths and all(set(p["path"][0]) == {"t", "x", "y", "sigma_x", "sigma_y", "rho"}
+                             for p in paths)  # fmt: skip
+        assert http.delete("/v1/sessions/aw").status_code == 204
+        feed.wait_for("end", HEARTBEAT_S + 5)
+        feed.join()
+
+
+def _first_event(lines: Iterator[str]) -> str:
+    name = ""
+    for line in lines:
+        if line.startswith("event: "):
+            name = line[7:]
+        elif not line and name:
+            return name
+    raise AssertionError("the feed ended without an event")
+
+
+def test_a_session_has_at_most_eight_feeds_and_a_closed_one_stops_watching(
+    server_url: str,
+) -> None:
+    url = f"{server_url}/v1/sessions/crowd/live"
+    with httpx.Client(headers=bearer(KEY_A), timeout=30) as http, contextlib.ExitStack() as open_:
+        assert http.post(f"{server_url}/v1/predict", json=stream_bodies("crowd")[0]).is_success
+        readers = []  # a line iterator that is dropped closes its connection
+        for _ in range(MAX_WATCHERS):
+            r = open_.enter_context(http.stream("GET", url))
+            readers.append(r.iter_lines())
+            assert r.status_code == 200 and _first_event(readers[-1]) == "watching"
+        refused = http.get(url, timeout=5)  # a feed let in would time out
+        assert refused.status_code == 429 and refused.json()["error"]["field"] == "session_id"
+        open_.close()  # the views go away
+        deadline = time.monotonic() + 5
+        while True:
+            with http.stream("GET", url) as r:
+                if r.status_code == 200:
+                    break
+            assert time.monotonic() < deadline, "closed feeds still count as watchers"
+            time.sleep(0.1)
+        assert http.delete(f"{server_url}/v1/sessions/crowd").status_code == 204
+
+
 def _browser() -> Any:
-    """A headless Chromium driven by selenium; skipped where either is missing (failed
-    under CI, which installs them)."""
+    """A headless Chromium driven by selenium (skipped where one is missing, failed under
+    CI, which installs them)."""
     chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    try:
-        from selenium import webdriver
-        from selenium.webdriver.chrome.service import Service
-    except ImportError:
-        chromium = None
-    if chromium is None or driver is None:
-        reason = "the live view test needs chromium, chromium-driver and selenium"
-        if os.environ.get("CI"):
-            pytest.fail(reason + " (CI installs them: .ci/run)")
-        pytest.skip(reason)
+    need = "chromium and chromium-driver (apt-get install chromium chromium-driver)"
+    require(chromium is not None and driver is not None, need)
+    require(importlib.util.find_spec("selenium") is not None, "selenium (the dev extra)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
     for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage",
