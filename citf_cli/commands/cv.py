@@ -49,6 +49,12 @@ def register(sub: Any) -> None:
         help="instead of scoring: train the recipe on all folds into OUT/final (shared "
         "stages reused from a cross-validation in OUT) and print its last checkpoint",
     )
+    p.add_argument(
+        "--rescore",
+        action="store_true",
+        help="score the folds' finished checkpoints again (after metrics were added); "
+        "stages marked done are not trained again",
+    )
     p.add_argument("--jobs", type=int, default=1, help="folds trained at once (processes)")
     p.add_argument("--threads", type=int, default=1, help="torch threads per fold process")
     p.set_defaults(handler=run)
@@ -86,7 +92,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         protocol = Protocol.from_file(args.protocol, folds=args.folds)
         recipe = Recipe.from_spec(args.recipe)
-        report = run_cv(protocol, recipe, args.out, folds, args.jobs, args.threads)
+        report = run_cv(
+            protocol, recipe, args.out, folds, args.jobs, args.threads, rescore=args.rescore
+        )
     except (ValueError, TypeError, KeyError) as exc:
         raise CliError(one_line(exc)) from exc
     print(markdown_summary(report))

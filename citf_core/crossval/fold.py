@@ -180,14 +180,18 @@ def run_fold(
     fold: int,
     out_dir: Path,
     manifest: dict[str, Any],
+    rescore: bool = False,
 ) -> Path:
     """Train (if the recipe trains) and score fold ``fold``; returns its result file.
-    manifest: the domains' samples manifest (their sampler and features)."""
+    manifest: the domains' samples manifest (their sampler and features). A fold with a
+    result is done, unless ``rescore``: then its checkpoint is scored again and its cost
+    record (the training time) kept."""
     from citf_core.model.checkpoint import load_checkpoint
 
     here = fold_dir(out_dir, fold)
-    if (here / RESULT_FILE).exists():
+    if (here / RESULT_FILE).exists() and not rescore:
         return here / RESULT_FILE
+    keep_cost = rescore and (here / COST_FILE).exists()
     start = time.monotonic()
     dt_s = float(manifest["sampler"].get("dt_s", 0.2))
     if recipe.trained:
@@ -217,7 +221,8 @@ def run_fold(
         "total_s": round(time.monotonic() - start, 1),
         "torch_threads": torch.get_num_threads(),
     }
-    (here / COST_FILE).write_text(json.dumps(cost, indent=2) + "\n")
+    if not keep_cost:
+        (here / COST_FILE).write_text(json.dumps(cost, indent=2) + "\n")
     with atomic_path(here / RESULT_FILE) as partial:  # a result file means a finished fold
         np.savez(partial, **arrays)  # type: ignore[arg-type]
     return here / RESULT_FILE

@@ -11,7 +11,7 @@ import numpy as np
 
 from citf_core.crossval.fold import COST_FILE, RESULT_FILE, fold_dir
 from citf_core.crossval.protocol import Protocol, Recipe
-from citf_core.evaluation.accumulate import aligned_stats, report_of_sums
+from citf_core.evaluation.accumulate import aligned_stats, reliability, report_of_sums
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import natural_key, recording_group
 from citf_core.reporting.cv_tables import interval_text
@@ -55,6 +55,7 @@ def _domain_report(protocol: Protocol, results: list[Any], domain: str) -> dict[
         "windows": full.pop("samples"),
         "points_at_horizon": full.pop("points_at_horizon"),
         "metrics": full["metrics"],
+        "mode_reliability": reliability(model.sum(axis=0), "mode"),
         "ratio_to_cv": ratio,
         "cv_on_same_windows": {k: cv_report[k] for k in ("rmse_m", "ade_m", "fde_m")},
     }
@@ -124,6 +125,7 @@ def markdown_summary(report: dict[str, Any]) -> str:
     for name, d in report["domains"].items():
         m, r = d["metrics"], d["ratio_to_cv"]
         ece = m.get("maneuver_ece", {})  # absent from reports written before these metrics
+        inside = m.get("inside_sigma", {})
         rmse = " / ".join(interval_text(m["rmse_m"][h]) for h in m["rmse_m"])
         points = " / ".join(str(p) for p in d["points_at_horizon"].values())
         lines.append(
@@ -134,7 +136,10 @@ def markdown_summary(report: dict[str, Any]) -> str:
             f"  MR 2 m {interval_text(m.get('miss_rate_2m', _NONE), 3)}, "
             f"brier-minFDE {interval_text(m.get('brier_min_fde_m', _NONE))} m, "
             f"ECE lat / lon {interval_text(ece.get('lateral', _NONE), 3)} / "
-            f"{interval_text(ece.get('longitudinal', _NONE), 3)}\n"
+            f"{interval_text(ece.get('longitudinal', _NONE), 3)}, "
+            f"mode ECE {interval_text(ece.get('mode', _NONE), 3)}, inside 1 / 2 sigma "
+            f"{interval_text(inside.get('1', _NONE), 3)} / "
+            f"{interval_text(inside.get('2', _NONE), 3)}\n"
             f"  / CV: RMSE 5 s {interval_text(r['rmse_m']['5'], 3)}, "
             f"ADE {interval_text(r['ade_m'], 3)}"
         )

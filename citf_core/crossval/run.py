@@ -52,6 +52,7 @@ def _fold_worker(
     out_dir: Path,
     threads: int,
     manifest: dict[str, Any],
+    rescore: bool = False,
 ) -> Path:
     import torch
 
@@ -60,7 +61,7 @@ def _fold_worker(
     limit_blas_threads(threads)
     torch.set_num_threads(threads)
     domains = [load_domain(d, protocol.folds) for d in protocol.domains]
-    return run_fold(protocol, recipe, domains, fold, out_dir, manifest)
+    return run_fold(protocol, recipe, domains, fold, out_dir, manifest, rescore)
 
 
 def run_cv(
@@ -70,13 +71,16 @@ def run_cv(
     folds: list[int] | None = None,
     jobs: int = 1,
     threads: int = 1,
+    rescore: bool = False,
 ) -> dict[str, Any]:
     """Cross-validate ``recipe``; returns the report (also ``out_dir/cv.json``).
 
     folds: the test folds to run (all by default; fewer for quick screening). jobs: folds
     run at once, each in its own process with ``threads`` torch threads (one process with
     ``threads`` when jobs is 1; a stage's own ``threads`` applies while it trains).
-    Resumable: folds with a result and stages marked done are not run again.
+    Resumable: folds with a result and stages marked done are not run again; ``rescore``
+    scores the folds' finished checkpoints again (metrics added since), training nothing
+    that is done.
     """
     folds = list(range(protocol.folds)) if folds is None else folds
     domains, manifest = _check(protocol, recipe, folds)
@@ -90,12 +94,12 @@ def run_cv(
 
         torch.set_num_threads(threads)
         for fold in folds:
-            run_fold(protocol, recipe, domains, fold, out_dir, manifest)
+            run_fold(protocol, recipe, domains, fold, out_dir, manifest, rescore)
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [
-                pool.submit(_fold_worker, protocol, recipe, f, out_dir, threads, manifest)
+                pool.submit(_fold_worker, protocol, recipe, f, out_dir, threads, manifest, rescore)
                 for f in folds
             ]
             for future in futures:

@@ -25,6 +25,7 @@ from citf_core.evaluation.metrics import (
     ade_fde,
     brier_min_fde_m,
     displacement_m,
+    inside_ellipses,
     min_fde_mode,
     min_over_modes,
     missed,
@@ -33,7 +34,10 @@ from citf_core.evaluation.metrics import (
 from citf_core.model.prediction import Prediction
 
 MISS_THRESHOLD_M = 2.0
-MANEUVER_HEADS = ("lateral", "longitudinal")
+# The maneuver heads, and "mode": the joint lateral x longitudinal maneuver of the most
+# probable mode (its confidence is the mode's probability: the reliability diagram).
+MANEUVER_HEADS = ("lateral", "longitudinal", "mode")
+SIGMA_RADII = (1, 2)
 # Columns of a statistics row: per horizon the squared error and whether the point was
 # observed, then per-target terms (with the maneuver heads' calibration bins) and, last,
 # the target count.
@@ -49,6 +53,8 @@ STAT_COLUMNS = (
     "longitudinal_correct",
     "missed_2m",
     "brier_min_fde_m",
+    "future_points",
+    *(f"inside_{k}sigma" for k in SIGMA_RADII),
     *(f"{head}_bin{k}_{f}" for head in MANEUVER_HEADS for k in range(N_BINS) for f in BIN_FIELDS),
     "targets",
 )
@@ -91,7 +97,13 @@ def target_stats(
     best_prob = pred.mode_prob.gather(1, best[:, None])[:, 0]
     out[:, _COL["missed_2m"]] = missed(min_fde.double(), MISS_THRESHOLD_M)
     out[:, _COL["brier_min_fde_m"]] = brier_min_fde_m(min_fde.double(), best_prob.double())
-    for head, label in (("lateral", lateral), ("longitudinal", longitudinal)):
+    out[:, _COL["future_points"]] = future_mask.sum(dim=1).double()
+    inside = inside_ellipses(pred, future_xy_m, future_mask, tuple(map(float, SIGMA_RADII)))
+    for i, k in enumerate(SIGMA_RADII):
+        out[:, _COL[f"inside_{k}sigma"]] = inside[:, i].double()
+    mode_label = lateral * pred.longitudinal_prob.shape[1] + longitudinal
+    labels = {"lateral": lateral, "longitudinal": longitudinal, "mode": mode_label}
+    for head, label in labels.items():
         bins = confidence_bins(getattr(pred, f"{head}_prob"), label)  # (B, K, 3)
         out[:, _BINS[head] : _BINS[head] + N_BINS * len(BIN_FIELDS)] = bins.reshape(len(bins), -1)
     out[~keep] = 0.0
@@ -126,6 +138,14 @@ def metrics_of_sums(sums: np.ndarray) -> dict[str, Any]:
             "miss_rate_2m": per_target("missed_2m"),
             "brier_min_fde_m": per_target("brier_min_fde_m"),
             "maneuver_ece": {head: _ece(s, head) for head in MANEUVER_HEADS},
+            "inside_sigma": {
+                f"{k}": np.where(
+                    s[..., _COL["future_points"]] > 0,
+                    s[..., _COL[f"inside_{k}sigma"]] / s[..., _COL["future_points"]],
+                    np.nan,
+                )
+                for k in SIGMA_RADII
+            },
         }
 
 
@@ -134,6 +154,25 @@ def _ece(sums: np.ndarray, head: str) -> np.ndarray:
     start = _BINS[head]
     bins = sums[..., start : start + N_BINS * len(BIN_FIELDS)]
     return expected_calibration_error(bins.reshape(*bins.shape[:-1], N_BINS, len(BIN_FIELDS)))
+
+
+def reliability(sums: np.ndarray, head: str = "mode") -> list[dict[str, float]]:
+    """The reliability diagram of one head from one summed statistics row: per non-empty
+    confidence bin its upper edge, mean confidence, accuracy and share of the targets."""
+    start = _BINS[head]
+    b = np.asarray(sums[start : start + N_BINS * len(BIN_FIELDS)], dtype=np.float64)
+    b = b.reshape(N_BINS, len(BIN_FIELDS))
+    total = float(b[:, 0].sum())
+    return [
+        {
+            "upper": (k + 1) / N_BINS,
+            "confidence": float(b[k, 1] / b[k, 0]),
+            "accuracy": float(b[k, 2] / b[k, 0]),
+            "share": float(b[k, 0] / total),
+        }
+        for k in range(N_BINS)
+        if b[k, 0] > 0 and np.isfinite(b[k, 0])
+    ]
 
 
 def aligned_stats(stats: np.ndarray, columns: list[str]) -> np.ndarray:
@@ -158,9 +197,10 @@ def report_of_sums(sums: np.ndarray) -> dict[str, Any]:
         for key in ("miss_rate_2m", "brier_min_fde_m"):
             metrics[key] = 0.0
         metrics["maneuver_accuracy"] = {"lateral": 0.0, "longitudinal": 0.0}
-        metrics["maneuver_ece"] = {"lateral": 0.0, "longitudinal": 0.0}
+        metrics["maneuver_ece"] = {head: 0.0 for head in MANEUVER_HEADS}
     return {
         **metrics,
+        "mode_reliability": reliability(sums, "mode"),
         "samples": int(sums[_COL["targets"]]),
         "points_at_horizon": {str(h): int(sums[_COL[f"seen_{h}s"]]) for h in HORIZONS_S},
     }

@@ -63,3 +63,25 @@ def brier_min_fde_m(min_fde_m: Tensor, best_prob: Tensor) -> Tensor:
     """(B,) Argoverse 2's brier-minFDE: minFDE plus (1 - p)^2, p the probability the model
     gave the mode with the minFDE (a right mode given little probability costs)."""
     return min_fde_m + (1.0 - best_prob) ** 2
+
+
+def mahalanobis(mu_m: Tensor, sigma_m: Tensor, rho: Tensor, xy_m: Tensor) -> Tensor:
+    """(..., F) Mahalanobis distance of xy (..., F, 2) from the bivariate Gaussians with
+    means mu (..., F, 2), sigmas (..., F, 2) and correlations rho (..., F)."""
+    z = (xy_m - mu_m) / sigma_m
+    quad = (z[..., 0] ** 2 + z[..., 1] ** 2 - 2.0 * rho * z[..., 0] * z[..., 1]) / (1 - rho**2)
+    return quad.clamp(min=0.0).sqrt()
+
+
+def inside_ellipses(
+    pred: Prediction, true_xy_m: Tensor, mask: Tensor, radii: tuple[float, ...] = (1.0, 2.0)
+) -> Tensor:
+    """(B, len(radii)) per target: its observed future points inside the k-sigma ellipse of
+    the most probable mode, for each k of ``radii``. A calibrated 2-D Gaussian holds
+    1 - exp(-k^2 / 2) of them: 39.3 % at 1 sigma, 86.5 % at 2 sigma."""
+    best = pred.mode_prob.argmax(dim=1)
+    rows = torch.arange(best.shape[0])
+    d = mahalanobis(
+        pred.mu_m[rows, best], pred.sigma_m[rows, best], pred.rho[rows, best], true_xy_m
+    )
+    return torch.stack([((d <= k) & mask).sum(dim=1) for k in radii], dim=1)

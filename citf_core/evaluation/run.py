@@ -134,7 +134,7 @@ def markdown_table(result: dict[str, Any]) -> str:
         "| model | samples | "
         + " | ".join(f"RMSE {h} s" for h in rmse)
         + " | ADE | FDE | minADE | minFDE | MR 2 m | brier-minFDE | NLL | lat acc | lon acc"
-        + " | lat ECE | lon ECE |"
+        + " | lat ECE | lon ECE | mode ECE | in 1σ / 2σ |"
     )
     sep = "|" + "---|" * (head.count("|") - 1)
     acc = result["maneuver_accuracy"]
@@ -143,7 +143,9 @@ def markdown_table(result: dict[str, Any]) -> str:
     cells += [f"{result['miss_rate_2m']:.3f}", f"{result['brier_min_fde_m']:.2f}"]
     cells += [f"{result['nll']:.2f}", f"{acc['lateral']:.3f}", f"{acc['longitudinal']:.3f}"]
     ece = result["maneuver_ece"]
-    cells += [f"{ece['lateral']:.3f}", f"{ece['longitudinal']:.3f}"]
+    cells += [f"{ece[head]:.3f}" for head in ("lateral", "longitudinal", "mode")]
+    inside = result["inside_sigma"]
+    cells.append(f"{inside['1']:.3f} / {inside['2']:.3f}")
     return "\n".join([head, sep, "| " + " | ".join(cells) + " |"])
 
 

@@ -3,6 +3,8 @@ recordings, paired ratios."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -56,7 +58,7 @@ def test_same_seed_gives_the_same_report() -> None:
     stats = _recordings(12)
     a = bootstrap_report(stats, draw_counts(12, 500, seed=1))
     b = bootstrap_report(stats, draw_counts(12, 500, seed=1))
-    assert a == b
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)  # NaN-safe equality
 
 
 def test_ratio_to_a_reference_is_paired_on_the_same_recordings() -> None:

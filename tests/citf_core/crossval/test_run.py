@@ -179,3 +179,25 @@ def test_the_final_model_trains_on_every_fold_after_shared_stages(
     assert summary["init"] == str(out / "shared" / "stage-0" / "last.pt")
     with pytest.raises(ValueError, match="trains nothing"):
         train_final(_protocol(domains), Recipe("cv", "cv"), tmp_path / "cv")
+
+
+def test_rescore_adds_metrics_to_finished_folds_and_keeps_their_cost(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    from citf_core.crossval.fold import COST_FILE, RESULT_FILE, fold_dir
+
+    protocol, out = _protocol(domains), tmp_path / "cv"
+    run_cv(protocol, Recipe("cv", "cv"), out, folds=[0])
+    result, cost = fold_dir(out, 0) / RESULT_FILE, fold_dir(out, 0) / COST_FILE
+    z = dict(np.load(result))
+    old = [i for i, c in enumerate(z["columns"]) if not str(c).startswith("inside_")]
+    for key in [k for k in z if k.endswith(("/model", "/reference"))]:
+        z[key] = z[key][:, old]
+    z["columns"] = z["columns"][old]
+    np.savez(result, **z)  # as written before the ellipse metrics existed
+    cost.write_text('{"fold": 0, "train_and_load_s": 123.0}\n')
+    report = run_cv(protocol, Recipe("cv", "cv"), out, folds=[0])
+    assert report["domains"]["highway"]["metrics"]["inside_sigma"]["1"]["value"] is None
+    report = run_cv(protocol, Recipe("cv", "cv"), out, folds=[0], rescore=True)
+    assert 0.0 <= report["domains"]["highway"]["metrics"]["inside_sigma"]["1"]["value"] <= 1.0
+    assert "123.0" in cost.read_text()  # the training time of the fold is kept

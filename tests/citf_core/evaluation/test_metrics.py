@@ -10,7 +10,13 @@ import torch
 
 from citf_core.evaluation import MetricSums
 from citf_core.evaluation.accumulate import STAT_COLUMNS, aligned_stats, metrics_of_sums
-from citf_core.evaluation.metrics import ade_fde, brier_min_fde_m, min_fde_mode, missed
+from citf_core.evaluation.metrics import (
+    ade_fde,
+    brier_min_fde_m,
+    inside_ellipses,
+    min_fde_mode,
+    missed,
+)
 from citf_core.model.prediction import Prediction
 
 
@@ -103,17 +109,40 @@ def test_miss_and_brier_min_fde_by_hand() -> None:
     assert r["miss_rate_2m"] == pytest.approx(0.5)
     assert r["brier_min_fde_m"] == pytest.approx((1.54 + 3.64) / 2)
     # both targets: lateral sure of keep (1.0), right once; longitudinal sure, right twice
-    assert r["maneuver_ece"] == pytest.approx({"lateral": 0.5, "longitudinal": 0.0})
+    assert r["maneuver_ece"]["lateral"] == pytest.approx(0.5)
+    assert r["maneuver_ece"]["longitudinal"] == pytest.approx(0.0)
+    # the joint mode: 0.8 sure of mode 0 twice, the true modes 1 and 4: wrong twice
+    assert r["maneuver_ece"]["mode"] == pytest.approx(0.8)
+    (top,) = r["mode_reliability"]  # one bin holds both targets; empty bins are left out
+    assert top["confidence"] == pytest.approx(0.8) and top["upper"] in (0.8, 0.9)
+    assert top["accuracy"] == 0.0 and top["share"] == 1.0
+
+
+def test_points_inside_the_sigma_ellipses_by_hand() -> None:
+    f = 25
+    mu = torch.zeros(1, 1, f, 2)
+    pred = _prediction(mu, [1.0])  # unit sigmas, no correlation (see _prediction)
+    truth = torch.zeros(1, f, 2)
+    truth[0, :10, 0] = 0.5  # inside 1 sigma
+    truth[0, 10:20, 1] = 1.5  # inside 2 sigma only
+    truth[0, 20:, 0] = 3.0  # outside both
+    mask = torch.ones(1, f, dtype=torch.bool)
+    mask[0, -1] = False  # an unobserved point never counts
+    assert inside_ellipses(pred, truth, mask).tolist() == [[10, 20]]
+    sums = MetricSums()
+    sums.add(pred, truth, mask, torch.zeros(1, dtype=torch.long), torch.zeros(1, dtype=torch.long))
+    assert sums.result()["inside_sigma"] == pytest.approx({"1": 10 / 24, "2": 20 / 24})
 
 
 def test_statistics_of_an_older_version_read_null_for_the_new_metrics() -> None:
     old_columns = [c for c in STAT_COLUMNS if not c.startswith(("missed", "brier", "lateral_bin",
-                                                                 "longitudinal_bin"))]  # fmt: skip
+                   "longitudinal_bin", "mode_bin", "inside_", "future_points"))]  # fmt: skip
     full = np.arange(len(STAT_COLUMNS), dtype=np.float64) + 1.0
     old = full[[STAT_COLUMNS.index(c) for c in old_columns]]
     aligned = aligned_stats(old[None], old_columns)[0]
     now, then = metrics_of_sums(full), metrics_of_sums(aligned)
     assert then["ade_m"] == now["ade_m"] and then["rmse_m"] == now["rmse_m"]
     assert np.isnan(then["miss_rate_2m"]) and np.isnan(then["maneuver_ece"]["lateral"])
+    assert np.isnan(then["inside_sigma"]["1"]) and np.isnan(then["maneuver_ece"]["mode"])
     with pytest.raises(ValueError, match="not this version"):
         aligned_stats(old[None], [*old_columns[:-1], "a_column_from_elsewhere"])
