@@ -29,9 +29,6 @@ from service.session import InputError
 from service.session.store import SessionStore
 
 router = APIRouter()
-_ERRORS: dict[int | str, dict[str, Any]] = {
-    code: {"model": ErrorResponse} for code in (401, 404, 422, 429)
-}
 
 HEARTBEAT_S = 5.0  # a comment this often keeps proxies from closing an idle feed
 MAX_WATCHERS = 8  # feeds open at once per session
@@ -58,17 +55,18 @@ def page() -> str:
     return resources.files("service").joinpath("static/live.html").read_text(encoding="utf-8")
 
 
-@router.get("/v1/sessions/{session_id}/view", response_class=HTMLResponse, responses=_ERRORS)
+_BAD_ID: dict[int | str, dict[str, Any]] = {422: {"model": ErrorResponse}}
+
+
+@router.get("/v1/sessions/{session_id}/view", response_class=HTMLResponse, responses=_BAD_ID)
 def view(session_id: SessionPath) -> HTMLResponse:
     """The live view of a session: a page that draws each answer of its feed."""
     return HTMLResponse(page(), headers=PAGE_HEADERS)
 
 
-@router.get(
-    "/v1/sessions/{session_id}/live",
-    response_class=StreamingResponse,
-    responses={**_ERRORS, 200: {"content": {"text/event-stream": {}}}},
-)
+# Not in the OpenAPI schema, like the WebSocket: an endless stream is no request and
+# answer (docs/service.md describes it)
+@router.get("/v1/sessions/{session_id}/live", include_in_schema=False)
 def live(
     session_id: SessionPath,
     store: StoreDep,
