@@ -72,6 +72,20 @@ def _cv_section(
     return lines
 
 
+def _calibration_section(
+    section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int, staged: Path
+) -> list[str]:
+    from citf_core.reporting.calibration import calibration_table, reliability_figure
+
+    reports = [_load_cv(e, base) for e in section["calibration_results"]]
+    lines: list[str] = []
+    for domain in reports[0]["domains"]:
+        lines += [f"### {domain}", "", calibration_table(reports, domain)]
+        fig = reliability_figure(reports, domain, staged / f"reliability-{index}-{domain}.png")
+        lines += ["", f"![{domain} reliability]({_link(fig, figures, page_dir)})", ""]
+    return lines
+
+
 def _section(
     section: dict[str, Any], base: Path, figures: Path, page_dir: Path, index: int, staged: Path
 ) -> list[str]:
@@ -80,6 +94,8 @@ def _section(
         lines += [section["text"], ""]
     if "cv_results" in section:
         return lines + _cv_section(section, base, figures, page_dir, index, staged)
+    if "calibration_results" in section:
+        return lines + _calibration_section(section, base, figures, page_dir, index, staged)
     if "results" not in section:  # a section of text only
         return lines
     results = [_load(e, base) for e in section["results"]]

@@ -60,3 +60,32 @@ def test_reports_on_different_windows_are_refused(domains: dict[str, Path], tmp_
     with pytest.raises(ValueError, match="scored on different windows"):
         build_report(tmp_path / "spec.json", tmp_path / "r.md", tmp_path / "fig")
     assert not (tmp_path / "r.md").exists()
+
+
+def test_calibration_section_has_coverage_ece_and_a_reliability_diagram(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    from citf_core.crossval.protocol import Stage
+    from tests.citf_core.crossval.test_run import TINY_CITF
+
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    recipe = Recipe("tiny", "citf", (Stage(("real",), train),), select="last")
+    run_cv(_protocol(domains), recipe, tmp_path / "tiny")
+    spec = {
+        "title": "R",
+        "sections": [
+            {
+                "title": "Calibration",
+                "calibration_results": [{"path": str(tmp_path / "tiny" / "cv.json"), "label": "T"}],
+            }
+        ],
+    }
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    page = build_report(tmp_path / "spec.json", tmp_path / "r.md", tmp_path / "fig").read_text()
+    row = next(line for line in page.splitlines() if line.startswith("| T |"))
+    assert row.count("[") == 7  # coverage at 1 and 2 sigma, three ECEs, MR, brier-minFDE
+    assert "inside 1 σ (Gaussian 0.393)" in page
+    assert (tmp_path / "fig" / "reliability-0-highway.png").is_file()
+    report = json.loads((tmp_path / "tiny" / "cv.json").read_text())
+    bins = report["domains"]["urban"]["mode_reliability"]
+    assert bins and sum(b["share"] for b in bins) == pytest.approx(1.0)
