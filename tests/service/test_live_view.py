@@ -358,3 +358,27 @@ def test_the_view_draws_a_live_session_in_a_headless_browser(server_url: str) ->
         assert SCREENSHOT.stat().st_size > 10_000
     finally:
         browser.quit()
+
+
+def test_the_view_waits_for_a_session_that_starts_after_it(server_url: str) -> None:
+    browser = _browser()
+    try:
+        browser.get(f"{server_url}/v1/sessions/later/view")
+        _wait(browser, "document.getElementById('status').dataset.state === 'key'")
+        browser.find_element("id", "key").send_keys(KEY_A)
+        browser.find_element("css selector", "#keyform button").click()
+        _wait(browser, "document.getElementById('status').dataset.state === 'waiting'")
+        with CitfClient(server_url, api_key=KEY_A) as client:
+            session = client.session("later")
+            for k in range(100):  # real time at 10 Hz, until the page's retry finds it
+                session.send(k / 10, scene(k / 10))
+                if (
+                    browser.execute_script("return document.getElementById('status').dataset.state")
+                    == "live"
+                ):
+                    break
+                time.sleep(0.1)
+        data = browser.find_element("id", "status").get_property("dataset")
+        assert data["state"] == "live" and int(data["vehicles"]) >= 6
+    finally:
+        browser.quit()
