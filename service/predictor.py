@@ -36,7 +36,7 @@ from service.session import (
 from service.session.inputs import tick_offset_s, wanted_targets
 from service.session.replay import check_histories, history_snapshots
 from service.session.session import Reusable, ReuseKey, SessionState, SessionStep
-from service.session.store import SessionStore
+from service.session.store import OPEN_OWNER, SessionStore
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,7 @@ class Predictor:
         self,
         request: PredictRequest,
         session_id: str | None,
-        owner: str = "",
+        owner: str = OPEN_OWNER,
         *,
         render: PathRenderer = render_paths,
     ) -> dict[str, Any]:
