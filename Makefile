@@ -60,6 +60,11 @@ train-default: setup
 		--cv-report $(DEFAULT_RUN)/cv.json
 	$(MAKE) shipped-quality
 
+# docs/figures/live-view.png, taken by the live view's browser test (needs chromium).
+.PHONY: screenshots
+screenshots: setup
+	CITF_WRITE_SCREENSHOTS=1 $(BIN)/pytest tests/service/test_live_view.py -k headless_browser
+
 # The numbers tests/citf_core/evaluation/test_shipped_model.py holds the shipped model to
 # (three real scenes, about a minute).
 .PHONY: shipped-quality

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import pytest
 import torch
+
+# Admission refuses a request whose expected wait passes the deadline (200 ms by default).
+# On a CI runner busy with the suite itself that would turn functional tests into 503s;
+# tests of admission set their own deadline. Servers the tests start inherit this.
+os.environ.setdefault("CITF_DEADLINE_MS", "10000")
 
 
 @pytest.fixture(autouse=True)

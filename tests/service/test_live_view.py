@@ -8,6 +8,7 @@ import contextlib
 import importlib.util
 import json
 import math
+import os
 import shutil
 import threading
 import time
@@ -30,7 +31,9 @@ from tests.service.serve import running_server
 from tests.service.test_auth import KEY_A, KEY_B, bearer, entries
 
 ROOT = Path(__file__).resolve().parents[2]
-SCREENSHOT = ROOT / "docs" / "figures" / "live-view.png"
+# docs' screenshot is rewritten only when asked (make screenshots), so a test run leaves
+# the checkout clean; otherwise the screenshot goes to the test's temporary folder.
+DOCS_SCREENSHOT = ROOT / "docs" / "figures" / "live-view.png"
 
 
 def scene(t_s: float) -> list[dict[str, Any]]:
@@ -328,7 +331,10 @@ return [model, kinematic];
 """
 
 
-def test_the_view_draws_a_live_session_in_a_headless_browser(server_url: str) -> None:
+def test_the_view_draws_a_live_session_in_a_headless_browser(
+    server_url: str, tmp_path: Path
+) -> None:
+    shot = DOCS_SCREENSHOT if os.environ.get("CITF_WRITE_SCREENSHOTS") else tmp_path / "view.png"
     browser = _browser()
     try:
         with CitfClient(server_url, api_key=KEY_A) as client:
@@ -353,9 +359,9 @@ def test_the_view_draws_a_live_session_in_a_headless_browser(server_url: str) ->
         _wait(browser, "document.getElementById('panel').dataset.vehicle === '3'")
         panel = browser.find_element("id", "panel").text
         assert "source: model" in panel and "lateral" in panel and "brake" in panel
-        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-        assert browser.save_screenshot(str(SCREENSHOT))
-        assert SCREENSHOT.stat().st_size > 10_000
+        shot.parent.mkdir(parents=True, exist_ok=True)
+        assert browser.save_screenshot(str(shot))
+        assert shot.stat().st_size > 10_000
     finally:
         browser.quit()
 
