@@ -1,4 +1,5 @@
-"""Start a real ``citf serve`` process for the service benchmarks and wait until ready."""
+"""Start a real ``citf serve`` process for the service benchmarks and wait until ready;
+the benchmarks' scene."""
 
 from __future__ import annotations
 
@@ -9,6 +10,22 @@ import time
 from pathlib import Path
 
 import httpx
+
+N_VEHICLES = 30  # the benchmarks' scene: 30 vehicles on 5 lanes
+
+
+def snapshot(session_id: str, t: float) -> dict:
+    """The benchmarks' 30-vehicle, 5-lane scene at time t (s), as a /v1/predict body."""
+    lanes = 5
+    return {
+        "session_id": session_id,
+        "timestamp": t,
+        "vehicles": [
+            {"id": i, "x": 12.0 * (i // lanes) + (22.0 + 0.3 * i) * t, "y": 3.6 * (i % lanes),
+             "vx": 22.0 + 0.3 * i, "vy": 0.0}
+            for i in range(N_VEHICLES)
+        ],
+    }  # fmt: skip
 
 
 def serve(model: Path, port: int, **settings: str) -> subprocess.Popen:

@@ -35,22 +35,9 @@ from pathlib import Path
 import httpx
 import numpy as np
 import orjson
-from _server import serve  # bench/ is on sys.path when run as a script
+from _server import N_VEHICLES, serve, snapshot  # bench/ is on sys.path when run as a script
 
-HZ, N_VEHICLES, WARMUP_S = 10.0, 30, 3.1
-
-
-def snapshot(session_id: str, t: float) -> dict:
-    lanes = 5
-    return {
-        "session_id": session_id,
-        "timestamp": t,
-        "vehicles": [
-            {"id": i, "x": 12.0 * (i // lanes) + (22.0 + 0.3 * i) * t, "y": 3.6 * (i % lanes),
-             "vx": 22.0 + 0.3 * i, "vy": 0.0}
-            for i in range(N_VEHICLES)
-        ],
-    }  # fmt: skip
+HZ, WARMUP_S = 10.0, 3.1
 
 
 Post = Callable[[bytes], Awaitable[bytes]]
