@@ -36,7 +36,7 @@ def calibration_table(reports: list[dict[str, Any]], domain: str) -> str:
 def reliability_figure(reports: list[dict[str, Any]], domain: str, out: Path) -> Path:
     """Accuracy of the most probable mode against its probability, per confidence bin
     (marker area by the bin's share of targets), with the diagonal of a calibrated model."""
-    from citf_core.reporting.figures import _pyplot
+    from citf_core.reporting.figures import _pyplot, save_axes
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5, 4.5))
@@ -55,9 +55,4 @@ def reliability_figure(reports: list[dict[str, Any]], domain: str, out: Path) ->
     ax.set_xlabel("probability of the most probable mode")
     ax.set_ylabel("share of targets whose maneuver it is")
     ax.set_title(f"{domain}: reliability of the mode probabilities")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_axes(plt, fig, ax, out)

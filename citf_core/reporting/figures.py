@@ -36,6 +36,11 @@ def save_rmse_axes(plt: Any, fig: Any, ax: Any, out: Path) -> Path:
     """Label an RMSE-per-horizon plot, write it to ``out`` (PNG) and close it."""
     ax.set_xlabel("prediction horizon (s)")
     ax.set_ylabel("RMSE (m)")
+    return save_axes(plt, fig, ax, out)
+
+
+def save_axes(plt: Any, fig: Any, ax: Any, out: Path) -> Path:
+    """Grid and legend on a labelled plot, written to ``out`` (PNG) and closed."""
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
