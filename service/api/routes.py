@@ -38,9 +38,30 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorResponse} for code in (400, 401, 404, 409, 413, 422, 429, 503)
 }
 SessionPath = Annotated[SessionId, Path()]
+# OpenAPI links: an answer's session_id addresses the session routes (stateful clients and
+# schemathesis' state machine follow them).
+_SESSION_LINKS = {
+    name: {
+        "operationId": op,
+        "parameters": {
+            "path.session_id": "$response.body#/session_id",
+            "header.x-session-id": "$response.body#/session_id",  # the routing key agrees
+        },
+    }
+    for name, op in (("GetSession", "get_session"), ("DeleteSession", "delete_session"))
+}
+_PREDICT_RESPONSES: dict[int | str, dict[str, Any]] = {
+    **_ERRORS,
+    200: {"description": "The prediction", "links": _SESSION_LINKS},
+}
 
 
-@router.post("/v1/predict", response_model=PredictResponse, responses=_ERRORS)
+@router.post(
+    "/v1/predict",
+    response_model=PredictResponse,
+    responses=_PREDICT_RESPONSES,
+    operation_id="predict",
+)
 async def predict(
     body: PredictRequest,
     predictor: PredictorDep,
@@ -77,7 +98,12 @@ async def predict_autoware(
     return json_response(autoware_answer(body, answer))
 
 
-@router.get("/v1/sessions/{session_id}", response_model=SessionInfo, responses=_ERRORS)
+@router.get(
+    "/v1/sessions/{session_id}",
+    response_model=SessionInfo,
+    responses=_ERRORS,
+    operation_id="get_session",
+)
 def get_session(
     session_id: SessionPath, store: StoreDep, header: SessionHeaderDep, tenant: TenantDep
 ) -> SessionInfo:
@@ -97,7 +123,9 @@ def get_session(
     )
 
 
-@router.delete("/v1/sessions/{session_id}", status_code=204, responses=_ERRORS)
+@router.delete(
+    "/v1/sessions/{session_id}", status_code=204, responses=_ERRORS, operation_id="delete_session"
+)
 def delete_session(
     session_id: SessionPath, store: StoreDep, header: SessionHeaderDep, tenant: TenantDep
 ) -> Response:

@@ -33,3 +33,36 @@ def test_no_generated_request_gets_a_5xx(model_dir, model) -> None:
             check()
     assert calls > 100
     assert not failures, failures[:3]
+
+
+def test_stateful_sequences_following_the_links_never_get_a_5xx(model_dir, model) -> None:
+    """schemathesis' state machine chains predict -> get / delete session through the
+    OpenAPI links (the answer's session_id), with generated snapshots in between."""
+    from service.app import create_app
+    from service.settings import ServiceSettings
+
+    app = create_app(ServiceSettings(model_path=model_dir, warmup=False, max_vehicles=20), model)
+    openapi = app.openapi()["paths"]["/v1/predict"]["post"]["responses"]["200"]
+    assert "content" in openapi and set(openapi["links"]) == {"GetSession", "DeleteSession"}
+    schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+    failures: list[tuple[str, int, str]] = []
+    linked: list[int] = []
+
+    class Machine(schema.as_state_machine()):  # type: ignore[misc]
+        def validate_response(self, response, case, additional_checks=None, **kwargs) -> None:
+            if response.status_code >= 500:
+                failures.append((case.operation.label, response.status_code, response.text))
+            if case.operation.label.endswith("/v1/sessions/{session_id}"):
+                linked.append(response.status_code)
+
+    with TestClient(app):
+        Machine.run(
+            settings=settings(
+                max_examples=25,
+                stateful_step_count=5,
+                deadline=None,
+                suppress_health_check=list(HealthCheck),
+            )
+        )
+    assert not failures, failures[:3]
+    assert {200, 204} & set(linked), "no sequence followed a link to a live session"
