@@ -75,6 +75,7 @@ shipped-quality: setup
 # experiments below, which predate the cross-validated protocol.
 VAL_GROUPS := 3,6,12
 us101-split-data: setup
+	mkdir -p $(DATA)
 	$(BIN)/citf data convert --format commonroad $(US101) --out $(DATA)/us101.parquet --no-progress
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101 --stride 1 \
 		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
@@ -127,6 +128,7 @@ CV := $(BIN)/citf cv --protocol configs/cv/protocol.json
 
 .PHONY: cv-data cv-baselines
 cv-data: setup
+	mkdir -p $(DATA)
 	$(BIN)/citf data convert --format commonroad $(US101) --out $(DATA)/us101.parquet --no-progress
 	$(BIN)/citf data convert --format commonroad $(LANKERSHIM) --out $(DATA)/lankershim.parquet \
 		--no-progress
