@@ -55,12 +55,21 @@ def test_stateful_sequences_following_the_links_never_get_a_5xx(model_dir, model
             if case.operation.label.endswith("/v1/sessions/{session_id}"):
                 linked.append(response.status_code)
 
+        def teardown(self) -> None:
+            # every example starts from an empty store: hypothesis replays an example to
+            # shrink it, and sessions left by the last one would change its answers
+            store = app.state.store
+            for owner, session_id in list(store._sessions):
+                store.delete(session_id, owner)
+
     with TestClient(app):
         Machine.run(
             settings=settings(
                 max_examples=25,
                 stateful_step_count=5,
                 deadline=None,
+                database=None,
+                derandomize=True,
                 suppress_health_check=list(HealthCheck),
             )
         )
