@@ -1,16 +1,19 @@
-"""Rendering an answer: 30 objects with all 9 paths against the k most probable.
+"""Rendering an answer: 30 objects with all 9 paths against the k most probable, gzipped.
 
     .venv/bin/python -P bench/render.py [--objects 30] [--repeats 200]
 
 Times ``service.responses.build_objects`` (world-frame paths, JSON text of every point)
 plus ``orjson.dumps`` of the objects, for ``max_paths`` = all, 1, 3 and 9, on random but
-valid model outputs, interleaved round by round; prints the median and the answer's bytes.
+valid model outputs, and the gzip of each answer at levels 1 and 9 (the service's
+``GZIP_LEVEL`` and Starlette's default), interleaved round by round; prints the medians and
+the bytes on the wire.
 ``-P`` keeps bench/service.py from shadowing the ``service`` package.
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import statistics
 import time
 
@@ -51,9 +54,15 @@ def main() -> None:
     rng = np.random.default_rng(0)
     b = args.objects
     inputs = TargetInputs(
-        list(range(b)), None, np.zeros(b, bool), [], 100, 0.05,
-        rng.normal(0, 1e3, (b, 2)), rng.uniform(-3, 3, b),
-    )  # fmt: skip
+        ids=list(range(b)),
+        inputs=None,
+        interpolated=np.zeros(b, bool),
+        pending=[],
+        tick=100,
+        offset_s=0.05,
+        origin_xy_m=rng.normal(0, 1e3, (b, 2)),
+        heading_rad=rng.uniform(-3, 3, b),
+    )
     result = _outputs(b, rng)
     config = SessionConfig(SamplerConfig(), FeatureConfig())
     cases: dict[str, int | None] = {"all": None, "k=1": 1, "k=3": 3, "k=9": 9}
@@ -61,16 +70,28 @@ def main() -> None:
     def answer(k: int | None) -> bytes:
         return orjson.dumps(build_objects(inputs, result, set(), MODE_NAMES, config, k))
 
-    times: dict[str, list[float]] = {c: [] for c in cases}
+    levels = (1, 9)
+    times: dict[tuple[str, int], list[float]] = {(c, z): [] for c in cases for z in (0, *levels)}
     for _ in range(args.repeats):
         for name, k in cases.items():
             start = time.perf_counter()
-            answer(k)
-            times[name].append(1e3 * (time.perf_counter() - start))
-    print(f"| max_paths | render + dumps ms (median of {args.repeats}) | answer bytes |")
-    print("|---|---:|---:|")
+            body = answer(k)
+            times[name, 0].append(1e3 * (time.perf_counter() - start))
+            for level in levels:
+                start = time.perf_counter()
+                gzip.compress(body, compresslevel=level)
+                times[name, level].append(1e3 * (time.perf_counter() - start))
+    print(f"medians of {args.repeats} rounds")
+    print("| max_paths | render + dumps ms | answer bytes | gzip 1 ms | gzip 1 bytes |"
+          " gzip 9 ms | gzip 9 bytes |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for name, k in cases.items():
-        print(f"| {name} | {statistics.median(times[name]):.2f} | {len(answer(k)):,} |")
+        body = answer(k)
+        cells = [f"{statistics.median(times[name, 0]):.2f}", f"{len(body):,}"]
+        for level in levels:
+            size = len(gzip.compress(body, compresslevel=level))
+            cells += [f"{statistics.median(times[name, level]):.2f}", f"{size:,}"]
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -41,6 +41,9 @@ from service.tenants import (
 )
 
 GZIP_MIN_BYTES = 1024  # answers from this size on are gzipped for clients that accept it
+# zlib level 1: most of level 9's saving on path JSON at a tenth of its CPU (bench/render.py);
+# httpx and requests ask for gzip by default, so every such client pays it per answer
+GZIP_LEVEL = 1
 
 
 def create_app(settings: ServiceSettings, model: ExportedModel | None = None) -> FastAPI:
@@ -96,7 +99,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
         app.add_exception_handler(refusal, on_refusal)
     # Inside the metrics, so that the latency includes compressing; smaller answers (an
     # error, a pending list) are not worth it.
-    app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_BYTES)
+    app.add_middleware(GZipMiddleware, minimum_size=GZIP_MIN_BYTES, compresslevel=GZIP_LEVEL)
     app.add_middleware(AdmissionGate)  # inside the metrics: refusals are counted
     app.add_middleware(RequestMetrics, metrics=metrics)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)

@@ -28,7 +28,7 @@ def test_predict_answers_are_gzipped_when_accepted(client: TestClient) -> None:
     assert (
         gz_headers["content-encoding"] == "gzip" and "accept-encoding" in gz_headers["vary"].lower()
     )
-    assert len(gz) < len(plain) / 3
+    assert len(gz) < len(plain) / 2.5  # zlib level 1 on path JSON
     same, other = json.loads(gzip.decompress(gz)), json.loads(plain)
     assert same["objects"] and same["objects"] == other["objects"]  # the same two scenes
 
