@@ -90,8 +90,9 @@ class HistoryPoint(_Motion):
 
     def observation(self, vehicle_id: int | str) -> Observation:
         return Observation(
-            vehicle_id, self.x, self.y, self.vx, self.vy, self.ax, self.ay, self.heading
-        )
+            vehicle_id=vehicle_id, x_m=self.x, y_m=self.y, vx_mps=self.vx, vy_mps=self.vy,
+            ax_mps2=self.ax, ay_mps2=self.ay, heading_rad=self.heading,
+        )  # fmt: skip
 
 
 class Vehicle(_Motion):
@@ -106,8 +107,9 @@ class Vehicle(_Motion):
 
     def current(self) -> Observation:
         return Observation(
-            self.id, self.x, self.y, self.vx, self.vy, self.ax, self.ay, self.heading,
-            self.length, self.width,
+            vehicle_id=self.id, x_m=self.x, y_m=self.y, vx_mps=self.vx, vy_mps=self.vy,
+            ax_mps2=self.ax, ay_mps2=self.ay, heading_rad=self.heading,
+            length_m=self.length, width_m=self.width,
         )  # fmt: skip
 
 
