@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import orjson
 
-from service.api.schemas import PredictRequest, Vehicle
 from service.path_json import render_paths
+from service.session import Observation, SnapshotRequest
 
 log = logging.getLogger("citf.service")
 SessionKey = tuple[str, str]  # (owner, session id), as the session store keys sessions
@@ -72,7 +72,7 @@ class LiveFeed:
                 del self._watches[key]
 
     def publish(
-        self, owner: str, session_id: str, request: PredictRequest, answer: dict[str, Any]
+        self, owner: str, session_id: str, request: SnapshotRequest, answer: dict[str, Any]
     ) -> None:
         """Hand the answer to the session's watchers, if it has any."""
         watches = self._watches.get((owner, session_id))
@@ -87,36 +87,36 @@ class LiveFeed:
             watch.put(message)
 
 
-def live_message(request: PredictRequest, answer: dict[str, Any]) -> bytes:
+def live_message(request: SnapshotRequest, answer: dict[str, Any]) -> bytes:
     """``{"stamp", "frame_id", "vehicles": [...], "answer": {...}}`` as JSON: the snapshot's
     vehicles as drawn (id, x, y in m, heading in rad or null, length and width in m or
     null) and the answer in the compact form (an Autoware answer's path tables rendered)."""
     objects = [_compact(o) for o in answer["objects"]]
     return orjson.dumps(
         {
-            "stamp": request.timestamp,
+            "stamp": request.snapshot.timestamp_s,
             "frame_id": request.frame_id,
-            "vehicles": [_vehicle(v) for v in request.vehicles],
+            "vehicles": [_vehicle(v) for v in request.snapshot.vehicles],
             "answer": {**answer, "objects": objects},
         }
     )
 
 
-def heading_rad(vehicle: Vehicle) -> float | None:
+def heading_rad(vehicle: Observation) -> float | None:
     """The sent heading, else the direction of a sent velocity of at least MIN_SPEED_MPS,
     else None (unknown: drawn as a dot)."""
-    if vehicle.heading is not None:
-        return vehicle.heading
-    vx, vy = vehicle.vx, vehicle.vy
+    if vehicle.heading_rad is not None:
+        return vehicle.heading_rad
+    vx, vy = vehicle.vx_mps, vehicle.vy_mps
     if vx is None or vy is None or math.hypot(vx, vy) < MIN_SPEED_MPS:
         return None
     return math.atan2(vy, vx)
 
 
-def _vehicle(v: Vehicle) -> dict[str, Any]:
+def _vehicle(v: Observation) -> dict[str, Any]:
     return {
-        "id": v.id, "x": v.x, "y": v.y, "heading": heading_rad(v),
-        "length": v.length, "width": v.width,
+        "id": v.vehicle_id, "x": v.x_m, "y": v.y_m, "heading": heading_rad(v),
+        "length": v.length_m, "width": v.width_m,
     }  # fmt: skip
 
 

@@ -1,6 +1,7 @@
 """Snapshot in, predicted objects out: sessions, features, the worker, world-frame paths.
 
-No web imports: the HTTP route and the WebSocket both call :meth:`Predictor.predict`.
+No web imports: the HTTP routes and the WebSocket convert their requests to a
+SnapshotRequest and call :meth:`Predictor.predict`.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ from typing import Any
 import numpy as np
 
 from citf_core.model import ExportedModel
-from service.api.schemas import PredictRequest
 from service.inference import InferenceResult, InferenceWorker, QueueFullError
 from service.kinematic import PathRenderer, kinematic_objects, kinematic_targets
 from service.live import LiveFeed
@@ -25,10 +25,10 @@ from service.path_json import render_paths
 from service.responses import build_objects
 from service.session import (
     InputError,
-    Observation,
     Session,
     SessionConfig,
     Snapshot,
+    SnapshotRequest,
     TargetInputs,
     VehicleId,
     target_inputs,
@@ -115,7 +115,7 @@ class Predictor:
 
     async def predict(
         self,
-        request: PredictRequest,
+        request: SnapshotRequest,
         session_id: str | None,
         owner: str = OPEN_OWNER,
         *,
@@ -138,7 +138,7 @@ class Predictor:
 
     async def _predict(
         self,
-        request: PredictRequest,
+        request: SnapshotRequest,
         session_id: str | None,
         owner: str,
         render: PathRenderer,
@@ -165,7 +165,7 @@ class Predictor:
         queue_s = result.queue_s if result else 0.0
         self.metrics.queue_seconds.observe(queue_s)
         return {
-            "header": {"stamp": request.timestamp, "frame_id": request.frame_id},
+            "header": {"stamp": request.snapshot.timestamp_s, "frame_id": request.frame_id},
             "model": {"name": self.identity.name, "version": self.identity.version},
             "session_id": session_id,
             "objects": objects,
@@ -178,11 +178,11 @@ class Predictor:
             },
         }
 
-    def _step(self, request: PredictRequest, session_id: str | None, owner: str) -> _Step:
+    def _step(self, request: SnapshotRequest, session_id: str | None, owner: str) -> _Step:
         """The session advanced by the request's snapshot and the model inputs of its
         targets (or the last forward pass to reuse); in a worker thread, holding the
         store's lock while the session changes (the session routes read it)."""
-        snapshot = Snapshot(request.timestamp, tuple(v.current() for v in request.vehicles))
+        snapshot = request.snapshot
         wanted = wanted_targets(snapshot, request.targets)  # before anything is mutated
         with self.store.lock:
             session, restarted, before = self._advance(request, snapshot, session_id, wanted, owner)
@@ -196,7 +196,7 @@ class Predictor:
 
     def _objects(
         self,
-        request: PredictRequest,
+        request: SnapshotRequest,
         step: _Step,
         result: InferenceResult | None,
         render: PathRenderer,
@@ -229,7 +229,7 @@ class Predictor:
 
     def _advance(
         self,
-        request: PredictRequest,
+        request: SnapshotRequest,
         snapshot: Snapshot,
         session_id: str | None,
         wanted: list[VehicleId],
@@ -242,7 +242,7 @@ class Predictor:
         targets)."""
         existing = self.store.find(session_id, owner) if session_id is not None else None
         if existing is not None:
-            times = [[h.t for h in v.history or []] for v in request.vehicles]
+            times = request.history_times()
             check_histories(snapshot.timestamp_s, times, self.max_history_points)
             step = existing.plan(snapshot)
             if self.worker.full and _needs_pass(existing, step, wanted):
@@ -274,10 +274,11 @@ class Predictor:
         elif session.snapshots == before.snapshots + 1:
             session.restore(before)
 
-    def _from_history(self, request: PredictRequest, snapshot: Snapshot) -> Session:
+    def _from_history(self, request: SnapshotRequest, snapshot: Snapshot) -> Session:
         """A fresh session with the vehicles' histories replayed into it."""
         session = Session(self.config)
-        for past in history_snapshots(snapshot, _histories(request), self.max_history_points):
+        histories = request.history_points()
+        for past in history_snapshots(snapshot, histories, self.max_history_points):
             try:
                 session.apply(past)
             except InputError as exc:
@@ -299,11 +300,6 @@ class Predictor:
         if key is not None and key == session.reuse_key(key[2]):
             session.reusable = Reusable(key, inputs.frames_only(), result)
         return result
-
-
-def _histories(request: PredictRequest) -> list[list[tuple[float, Observation]]]:
-    """(t, observation) of each vehicle's history, in the request's vehicle order."""
-    return [[(h.t, h.observation(v.id)) for h in v.history or []] for v in request.vehicles]
 
 
 def _needs_pass(session: Session, step: SessionStep, wanted: list[VehicleId]) -> bool:

@@ -10,6 +10,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 from service.api.auth import TenantDep
 from service.api.autoware import AutowarePredictRequest, AutowarePredictResponse
+from service.api.convert import snapshot_request
 from service.api.deps import (
     AdmissionDep,
     KeysDep,
@@ -73,7 +74,8 @@ async def predict(
     refused (503) before any work when the expected wait is over the deadline."""
     check_session_header(header, body.session_id, "the body's session_id")
     with admission.admit(request_targets(body)):
-        return json_response(await predictor.predict(body, body.session_id, tenant.name))
+        answer = await predictor.predict(snapshot_request(body), body.session_id, tenant.name)
+        return json_response(answer)
 
 
 @router.post("/v1/predict/autoware", response_model=AutowarePredictResponse, responses=_ERRORS)
@@ -91,7 +93,7 @@ async def predict_autoware(
     with admission.admit(request_targets(request)):
         try:
             answer = await predictor.predict(
-                request, body.session_id, tenant.name, render=keep_tables
+                snapshot_request(request), body.session_id, tenant.name, render=keep_tables
             )
         except InputError as exc:
             raise autoware_error(exc) from exc

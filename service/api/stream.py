@@ -19,6 +19,7 @@ from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
 
 from service.api.auth import websocket_tenant
+from service.api.convert import snapshot_request
 from service.api.deps import check_session_header, request_targets
 from service.api.errors import error_body, validation_body
 from service.api.json import dumps
@@ -94,7 +95,8 @@ async def _answer(
             )
         admission: Admission = state.admission
         with admission.admit(request_targets(request)):
-            return dumps(await predictor.predict(request, session_id, tenant.name))
+            answer = await predictor.predict(snapshot_request(request), session_id, tenant.name)
+            return dumps(answer)
     except ValidationError as exc:
         body, status = validation_body(exc), 422
     except InputError as exc:

@@ -9,6 +9,7 @@ from service.session.errors import (
 )
 from service.session.inputs import TargetInputs, target_inputs
 from service.session.observation import Observation, Snapshot, VehicleId
+from service.session.request import SnapshotRequest
 from service.session.session import Session, SessionConfig
 
 __all__ = [
@@ -18,6 +19,7 @@ __all__ = [
     "SessionConfig",
     "SessionLimitError",
     "Snapshot",
+    "SnapshotRequest",
     "StaleTimestampError",
     "TargetInputs",
     "TooLargeError",

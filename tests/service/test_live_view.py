@@ -22,9 +22,11 @@ from fastapi.testclient import TestClient
 
 from citf_client import CitfClient
 from citf_core.model import ExportedModel
+from service.api.convert import snapshot_request
 from service.api.live import HEARTBEAT_S, MAX_WATCHERS
 from service.api.schemas import PredictRequest
 from service.live import LiveFeed, heading_rad, live_message
+from service.session import SnapshotRequest
 from tests.requires import require
 from tests.service.conftest import make_client, stream_bodies
 from tests.service.serve import running_server
@@ -52,8 +54,9 @@ def scene(t_s: float) -> list[dict[str, Any]]:
     return out
 
 
-def request(t_s: float, **extra: Any) -> PredictRequest:
-    return PredictRequest.model_validate({"timestamp": t_s, "vehicles": scene(t_s), **extra})
+def request(t_s: float, **extra: Any) -> SnapshotRequest:
+    body = {"timestamp": t_s, "vehicles": scene(t_s), **extra}
+    return snapshot_request(PredictRequest.model_validate(body))
 
 
 # --- the feed's mailbox, without a server ---
@@ -102,7 +105,7 @@ def test_headings_come_from_the_sent_heading_else_a_velocity() -> None:
         {"id": 3, "x": 19.0, "y": 0.0, "vx": 0.1, "vy": 0.1},
         {"id": 4, "x": 29.0, "y": 0.0},
     ]}).vehicles  # fmt: skip
-    assert [heading_rad(v) for v in vehicles] == [0.3, math.pi / 2, None, None]
+    assert [heading_rad(v.current()) for v in vehicles] == [0.3, math.pi / 2, None, None]
 
 
 def test_the_message_is_the_snapshot_and_the_compact_answer(model: ExportedModel) -> None:
