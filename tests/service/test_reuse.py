@@ -73,17 +73,17 @@ def test_a_vehicle_appearing_between_ticks_runs_the_model(model_dir, model) -> N
 
 
 def _count_input_builds(monkeypatch) -> list[float]:  # type: ignore[no-untyped-def]
-    """The snapshot times at which the predictor builds model inputs, from now on."""
-    import service.predictor as predictor
+    """The snapshot times at which a session step builds model inputs, from now on."""
+    import service.session.tick as tick
 
     built: list[float] = []
-    original = predictor.target_inputs
+    original = tick.target_inputs
 
     def counting(session, snapshot, wanted):  # type: ignore[no-untyped-def]
         built.append(snapshot.timestamp_s)
         return original(session, snapshot, wanted)
 
-    monkeypatch.setattr(predictor, "target_inputs", counting)
+    monkeypatch.setattr(tick, "target_inputs", counting)
     return built
 
 
