@@ -112,7 +112,7 @@ class Session:
         # Bumped whenever grid data may change (a tick written, a track dropped or restarted):
         # equal generations at one tick mean equal model inputs, so a prediction can be reused.
         self.generation = 0
-        self.reusable: Reusable | None = None  # see Predictor.predict
+        self.reusable: Reusable | None = None  # see service.session.tick
 
     def apply(self, snapshot: Snapshot) -> list[VehicleId]:
         """Advance the session to the snapshot; returns the ids whose track restarted.
