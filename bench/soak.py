@@ -7,8 +7,9 @@ connection (bench/service.py's scene and client). With probability ``--churn`` p
 snapshot a client ends its session (DELETE) and starts a new id, so the store keeps
 creating and evicting sessions as a fleet of AV stacks would. Every 20th snapshot of a
 client is malformed (a vehicle without coordinates) and must be answered 422 without
-touching the session. Per minute: requests, answers by status, client-side p50/p99 of the
-good requests, the server's resident memory (VmRSS from /proc) and its session count.
+touching the session. Per minute: requests, answers by status (503: refused by
+admission), client-side p50/p99 of the good requests, the server's resident memory (VmRSS
+from /proc) and its session count.
 Not in CI: it runs for minutes; the table goes to docs/performance.md.
 """
 
@@ -90,8 +91,8 @@ async def sample(port: int, pid: int, stop_at: float, samples: list) -> None:
 
 
 def table(log: list, samples: list, start: float, minutes: int) -> str:
-    rows = ["| minute | requests | 200 | 422 | other | p50 ms | p99 ms | RSS MiB | sessions |",
-            "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    head = "| minute | requests | 200 | 422 | 503 | other | p50 ms | p99 ms | RSS MiB | sessions |"
+    rows = [head, "|---|---|---|---|---|---|---|---|---|---|"]
     arr = np.array(log)
     for m in range(minutes):
         part = arr[(arr[:, 0] >= start + 60 * m) & (arr[:, 0] < start + 60 * (m + 1))]
@@ -100,10 +101,11 @@ def table(log: list, samples: list, start: float, minutes: int) -> str:
         rss, sessions = next(((r, s) for t, r, s in samples if t >= start + 60 * (m + 1) - 1),
                              samples[-1][1:])  # fmt: skip
         p50, p99 = np.percentile(ok[:, 2], [50, 99]) if len(ok) else (np.nan, np.nan)
+        counts = [int((posts[:, 1] == code).sum()) for code in (422, 503)]
+        other = len(posts) - len(ok) - sum(counts)
         rows.append(
-            f"| {m + 1} | {len(posts)} | {len(ok)} | {int((posts[:, 1] == 422).sum())} | "
-            f"{int(((posts[:, 1] != 200) & (posts[:, 1] != 422)).sum())} | {p50:.1f} | "
-            f"{p99:.1f} | {rss:.0f} | {sessions:.0f} |"
+            f"| {m + 1} | {len(posts)} | {len(ok)} | {counts[0]} | {counts[1]} | {other} | "
+            f"{p50:.1f} | {p99:.1f} | {rss:.0f} | {sessions:.0f} |"
         )
     return "\n".join(rows)
 
