@@ -37,16 +37,16 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (~12 min after make cv-data on the 2-core CPU machine): the
-# recipe that the cross-validation chose (configs/cv/citf-scene-real-mirror.json, the
-# scene-centric CITF on both domains' real scenes with their mirrored copies, 4 epochs;
-# docs/results.md), trained on every fold, its last checkpoint exported with the recipe's
-# held-out metrics in the manifest (the final run has no held-out data of its own).
+# The shipped default model (about an hour after make cv-data on the 2-core CPU machine):
+# the recipe that the cross-validation chose (configs/cv/citf-scene-real-mirror-8ep.json:
+# the scene-centric CITF on both domains' real scenes with their mirrored copies, 8 epochs;
+# docs/default-model.md), trained on every fold, its last checkpoint exported with the
+# recipe's held-out metrics in the manifest (the final run has no held-out data of its own).
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/citf-scene-real-mirror.json
-DEFAULT_RUN := $(RUNS)/cv/citf-scene-real-mirror
+DEFAULT_RECIPE := configs/cv/citf-scene-real-mirror-8ep.json
+DEFAULT_RUN := $(RUNS)/cv/citf-scene-real-mirror-8ep
 
 .PHONY: default-model train-default us101-split-data
 default-model: cv-data
@@ -96,15 +96,19 @@ ablations: us101-split-data
 		--fraction 0.25 --no-progress
 	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
 
-# The runs docs/results.md shows (the cross-validated baselines and scene-centric recipes;
-# the shipped model is the default recipe trained on every fold, so its held-out numbers
-# are that recipe's), then the page.
+# The runs docs/results.md and docs/default-model.md show (the cross-validated baselines
+# and scene-centric recipes, the default recipe's folds; the shipped model is the default
+# recipe trained on every fold, so its held-out numbers are that recipe's), then the pages.
 .PHONY: results
 results: cv-baselines cv-scene cv-sim-data
-	$(CV) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) --jobs 2
+	$(CV) --recipe configs/cv/citf-scene-real-mirror.json --out $(RUNS)/cv/citf-scene-real-mirror \
+		--jobs 2
 	$(CV) --recipe configs/cv/citf-scene-sim-mirror.json --out $(RUNS)/cv/citf-scene-sim-mirror \
 		--jobs 2
+	$(CV) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) --jobs 2
 	$(BIN)/citf report --spec docs/results.spec.json
+	$(BIN)/citf report --spec docs/default-model.spec.json --out docs/default-model.md \
+		--figures docs/figures/default-model
 
 # Simulated training traffic: 4 h of highway and 2 h of urban arterial in 15-minute
 # chunks over varied road shapes, demands and driver mixes (citf_core/data/sumo/batch.py),
