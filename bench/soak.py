@@ -6,9 +6,10 @@ Each of ``--sessions`` clients streams a 30-vehicle scene at 10 Hz over its own 
 connection (bench/service.py's scene and client). With probability ``--churn`` per
 snapshot a client ends its session (DELETE) and starts a new id, so the store keeps
 creating and evicting sessions as a fleet of AV stacks would. Every 20th snapshot of a
-client is malformed (a vehicle without coordinates) and must be answered 422 without
-touching the session. Per minute: requests, answers by status (503: refused by
-admission), client-side p50/p99 of the good requests, the server's resident memory (VmRSS
+session is malformed (a vehicle without coordinates) and must be answered 422 without
+touching the session. Per minute: requests, good ones answered 200, malformed ones
+answered 422 of those sent, 503s (admission), anything else (a malformed one answered 200
+included), client-side p50/p99 of the good requests, the server's resident memory (VmRSS
 from /proc) and its session count.
 Not in CI: it runs for minutes; the table goes to docs/performance.md.
 """
@@ -48,7 +49,7 @@ class Connection:
 
 
 async def client(port: int, index: int, stop_at: float, churn: float, log: list) -> None:
-    """Stream until ``stop_at``; log (time, status, latency_ms) per request."""
+    """Stream until ``stop_at``; log (time, status, latency_ms, malformed) per request."""
     conn = Connection(*await asyncio.open_connection("127.0.0.1", port))
     rng = random.Random(index)
     generation, frame, start = 0, 0, time.perf_counter()
@@ -56,15 +57,16 @@ async def client(port: int, index: int, stop_at: float, churn: float, log: list)
         await asyncio.sleep(max(0.0, start + frame / HZ - time.perf_counter()))
         sid = f"soak-{index}-{generation}"
         body = snapshot(sid, frame / HZ)
-        if frame % BAD_EVERY == BAD_EVERY - 1:
+        bad = frame % BAD_EVERY == BAD_EVERY - 1
+        if bad:
             del body["vehicles"][0]["x"]
         sent = time.perf_counter()
         status = await conn.request("POST", "/v1/predict", orjson.dumps(body))
-        log.append((sent, status, 1e3 * (time.perf_counter() - sent)))
+        log.append((sent, status, 1e3 * (time.perf_counter() - sent), bad))
         frame += 1
         if rng.random() < churn:
             status = await conn.request("DELETE", f"/v1/sessions/{sid}")
-            log.append((time.perf_counter(), status, 0.0))
+            log.append((time.perf_counter(), status, 0.0, False))
             generation, frame, start = generation + 1, 0, time.perf_counter()
     conn.writer.close()
 
@@ -91,20 +93,23 @@ async def sample(port: int, pid: int, stop_at: float, samples: list) -> None:
 
 
 def table(log: list, samples: list, start: float, minutes: int) -> str:
-    head = "| minute | requests | 200 | 422 | 503 | other | p50 ms | p99 ms | RSS MiB | sessions |"
-    rows = [head, "|---|---|---|---|---|---|---|---|---|---|"]
+    head = (
+        "| minute | requests | 200 | 422 of malformed | 503 | other | p50 ms | p99 ms | RSS MiB |"
+    )
+    rows = [head + " sessions |", "|---|---|---|---|---|---|---|---|---|---|"]
     arr = np.array(log)
     for m in range(minutes):
         part = arr[(arr[:, 0] >= start + 60 * m) & (arr[:, 0] < start + 60 * (m + 1))]
         posts = part[part[:, 2] > 0]
-        ok = posts[posts[:, 1] == 200]
+        ok = posts[(posts[:, 1] == 200) & (posts[:, 3] == 0)]
+        bad = posts[posts[:, 3] == 1]
         rss, sessions = next(((r, s) for t, r, s in samples if t >= start + 60 * (m + 1) - 1),
                              samples[-1][1:])  # fmt: skip
         p50, p99 = np.percentile(ok[:, 2], [50, 99]) if len(ok) else (np.nan, np.nan)
-        counts = [int((posts[:, 1] == code).sum()) for code in (422, 503)]
-        other = len(posts) - len(ok) - sum(counts)
+        refused, busy = int((bad[:, 1] == 422).sum()), int((posts[:, 1] == 503).sum())
+        other = len(posts) - len(ok) - refused - busy
         rows.append(
-            f"| {m + 1} | {len(posts)} | {len(ok)} | {counts[0]} | {counts[1]} | {other} | "
+            f"| {m + 1} | {len(posts)} | {len(ok)} | {refused} / {len(bad)} | {busy} | {other} | "
             f"{p50:.1f} | {p99:.1f} | {rss:.0f} | {sessions:.0f} |"
         )
     return "\n".join(rows)
