@@ -37,11 +37,13 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (about an hour after make cv-data on the 2-core CPU machine):
-# the recipe that the cross-validation chose (configs/cv/citf-scene-real-mirror-8ep.json:
-# the scene-centric CITF on both domains' real scenes with their mirrored copies, 8 epochs;
+# The shipped default model (about 2.5 h after make cv-data on the 2-core CPU machine: the
+# five folds, whose held-out metrics the manifest records, then the final run): the recipe
+# that the cross-validation chose (configs/cv/citf-scene-real-mirror-8ep.json: the
+# scene-centric CITF on both domains' real scenes with their mirrored copies, 8 epochs;
 # docs/default-model.md), trained on every fold, its last checkpoint exported with the
-# recipe's held-out metrics in the manifest (the final run has no held-out data of its own).
+# recipe's held-out metrics (the final run has no held-out data of its own). Finished folds
+# are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
@@ -54,6 +56,8 @@ default-model: cv-data
 
 # The training part of default-model alone, on data that cv-data made.
 train-default: setup
+	$(BIN)/citf cv --protocol configs/cv/protocol.json --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --jobs 2
 	$(BIN)/citf cv --protocol configs/cv/protocol.json --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
