@@ -23,6 +23,7 @@ class TrainConfig:
     restart_epochs epochs (each cycle twice as long). mse_pretrain_epochs: epochs of plain
     MSE on the ground-truth maneuver's mode before the multi-task loss. grad_clip: max
     gradient norm. log_var_limit: bound of the learned log-variances (see loss.py).
+    weight_decay: AdamW's decoupled decay of the model's weights (0: plain Adam).
     normalization_samples: training samples used to fit the input statistics.
     """
 
@@ -36,6 +37,7 @@ class TrainConfig:
     mse_pretrain_epochs: int = 1
     grad_clip: float = 5.0
     log_var_limit: float = 3.0
+    weight_decay: float = 0.0
     seed: int = 0
     time_budget_s: float = 0.0
     threads: int = 0
@@ -67,6 +69,8 @@ class TrainConfig:
                 raise ValueError(f"{name} must be positive")
         if self.time_budget_s < 0 or self.mse_pretrain_epochs < 0 or self.threads < 0:
             raise ValueError("time_budget_s, mse_pretrain_epochs and threads must be >= 0")
+        if not 0 <= self.weight_decay < 1:
+            raise ValueError("weight_decay must be in [0, 1)")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

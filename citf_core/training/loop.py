@@ -57,6 +57,17 @@ def new_model(
     return build_model(cfg.model, config, stats)
 
 
+def optimizer(model: nn.Module, loss: nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
+    """Adam over the model and the loss weights; with cfg.weight_decay, AdamW decays the
+    model's matrices only (biases, norms and the loss's log-variances are not penalised)."""
+    if cfg.weight_decay == 0:
+        return torch.optim.Adam([*model.parameters(), *loss.parameters()], lr=cfg.lr_max)
+    decayed = [p for p in model.parameters() if p.ndim >= 2]
+    kept = [p for p in model.parameters() if p.ndim < 2] + list(loss.parameters())
+    groups: list[dict[str, Any]] = [{"params": decayed}, {"params": kept, "weight_decay": 0.0}]
+    return torch.optim.AdamW(groups, lr=cfg.lr_max, weight_decay=cfg.weight_decay)
+
+
 class Trainer:
     """Trains one model on in-memory samples; every epoch writes last.pt and state.pt."""
 
@@ -71,8 +82,7 @@ class Trainer:
         self.cfg, self.out, self.world, self.summary = cfg, out_dir, world, summary
         self.model = model.to(world.device)
         self.loss = MultiTaskLoss(cfg.log_var_limit).to(world.device)
-        params = list(self.model.parameters()) + list(self.loss.parameters())
-        self.opt = torch.optim.Adam(params, lr=cfg.lr_max)
+        self.opt = optimizer(self.model, self.loss, cfg)
         self.ddp: nn.Module = DistributedDataParallel(self.model) if world.size > 1 else self.model
         self.epoch, self.step, self.best = 0, 0, float("inf")
         self.sched: torch.optim.lr_scheduler.CosineAnnealingWarmRestarts | None = None

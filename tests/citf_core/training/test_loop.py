@@ -13,6 +13,7 @@ from citf_core.model.inputs import predict
 from citf_core.sampling.shards import load_split
 from citf_core.training import TrainConfig, Trainer, new_model
 from citf_core.training.distributed import World
+from citf_core.training.loop import optimizer
 from citf_core.training.loss import MultiTaskLoss
 from citf_core.training.run import train_run
 from tests.citf_core.training.conftest import TINY_CITF
@@ -70,10 +71,30 @@ def test_bad_configs_are_rejected(tmp_path: Path) -> None:
         TrainConfig(model="transformer")
     with pytest.raises(ValueError):
         TrainConfig(batch_size=0)
+    with pytest.raises(ValueError, match="weight_decay"):
+        TrainConfig(weight_decay=-0.1)
     bad = tmp_path / "c.json"
     bad.write_text('{"learning_rate": 1}')
     with pytest.raises(ValueError, match="unknown training config keys"):
         TrainConfig.from_file(bad)
+
+
+def test_weight_decay_shrinks_matrices_only(samples_dir: Path) -> None:
+    """With the gradients zeroed, one AdamW step moves exactly the decayed weights: the
+    model's matrices shrink by lr * decay, its biases and the loss weights stay."""
+    cfg = TrainConfig(weight_decay=0.1, lr_max=0.01)
+    model = new_model(cfg, TINY_CITF, load_split(samples_dir, "train"))
+    loss = MultiTaskLoss()
+    opt = optimizer(model, loss, cfg)
+    params = [*model.parameters(), *loss.parameters()]
+    before = [p.detach().clone() for p in params]
+    for p in params:
+        p.grad = torch.zeros_like(p)
+    opt.step()
+    for p, old in zip(params, before, strict=True):
+        want = old * (1 - 0.01 * 0.1) if p.ndim >= 2 and p is not loss.log_var else old
+        torch.testing.assert_close(p.detach(), want)
+    assert type(optimizer(model, loss, TrainConfig())) is torch.optim.Adam
 
 
 def test_init_fine_tunes_from_a_checkpoint(samples_dir: Path, tmp_path: Path) -> None:
