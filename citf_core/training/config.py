@@ -24,6 +24,8 @@ class TrainConfig:
     MSE on the ground-truth maneuver's mode before the multi-task loss. grad_clip: max
     gradient norm. log_var_limit: bound of the learned log-variances (see loss.py).
     weight_decay: AdamW's decoupled decay of the model's weights (0: plain Adam).
+    ema_decay: validate, save and ship an exponential moving average of the weights,
+    updated every step with this decay (0: the weights themselves).
     normalization_samples: training samples used to fit the input statistics.
     """
 
@@ -38,6 +40,7 @@ class TrainConfig:
     grad_clip: float = 5.0
     log_var_limit: float = 3.0
     weight_decay: float = 0.0
+    ema_decay: float = 0.0
     seed: int = 0
     time_budget_s: float = 0.0
     threads: int = 0
@@ -69,8 +72,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be positive")
         if self.time_budget_s < 0 or self.mse_pretrain_epochs < 0 or self.threads < 0:
             raise ValueError("time_budget_s, mse_pretrain_epochs and threads must be >= 0")
-        if not 0 <= self.weight_decay < 1:
-            raise ValueError("weight_decay must be in [0, 1)")
+        for name in ("weight_decay", "ema_decay"):
+            if not 0 <= getattr(self, name) < 1:
+                raise ValueError(f"{name} must be in [0, 1)")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -12,6 +12,7 @@ from typing import Any
 import torch
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from tqdm import tqdm
 
 from citf_core.errors import one_line
@@ -69,7 +70,11 @@ def optimizer(model: nn.Module, loss: nn.Module, cfg: TrainConfig) -> torch.opti
 
 
 class Trainer:
-    """Trains one model on in-memory samples; every epoch writes last.pt and state.pt."""
+    """Trains one model on in-memory samples; every epoch writes last.pt and state.pt.
+
+    With cfg.ema_decay the model that is validated and saved is the moving average of the
+    weights (``self.kept``); the optimiser steps the live weights.
+    """
 
     def __init__(
         self,
@@ -84,6 +89,13 @@ class Trainer:
         self.loss = MultiTaskLoss(cfg.log_var_limit).to(world.device)
         self.opt = optimizer(self.model, self.loss, cfg)
         self.ddp: nn.Module = DistributedDataParallel(self.model) if world.size > 1 else self.model
+        self.ema = (
+            AveragedModel(
+                self.model, multi_avg_fn=get_ema_multi_avg_fn(cfg.ema_decay), use_buffers=True
+            )
+            if cfg.ema_decay > 0
+            else None
+        )
         self.epoch, self.step, self.best = 0, 0, float("inf")
         self.sched: torch.optim.lr_scheduler.CosineAnnealingWarmRestarts | None = None
         self.elapsed_s = 0.0
@@ -98,6 +110,8 @@ class Trainer:
             state = torch.load(path, map_location=self.world.device, weights_only=False)
             self.model.load_state_dict(state["model"])
             self.loss.load_state_dict(state["loss"])
+            if self.ema is not None:
+                self.ema.load_state_dict(state["ema"])
             self.opt.load_state_dict(state["optimizer"])
             self._pending_sched = state["scheduler"]
             self.epoch, self.step, self.best = state["epoch"], state["step"], state["best"]
@@ -181,6 +195,8 @@ class Trainer:
             loss.backward()
             nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.grad_clip)
             self.opt.step()
+            if self.ema is not None:
+                self.ema.update_parameters(self.model)
             assert self.sched is not None
             self.sched.step()
             self.step += 1
@@ -199,13 +215,18 @@ class Trainer:
                 break
         return all_mean(total / max(count, 1), self.world)
 
+    @property
+    def kept(self) -> nn.Module:
+        """The model that is validated and saved: the weights' moving average, or them."""
+        return self.model if self.ema is None else self.ema.module
+
     def _validate(self, val: SampleTensors) -> dict[str, Any]:
         size = self.cfg.eval_batch_size
         batches = (
             val.batch_for(slice(i, i + size), self.scene).to(self.world.device)
             for i in range(0, len(val), size)
         )
-        return evaluate_batches(self.model, batches)
+        return evaluate_batches(self.kept, batches)
 
     def _save(self, train_loss: float, metrics: dict[str, Any], improved: bool) -> None:
         if not self.world.is_main:
@@ -216,9 +237,9 @@ class Trainer:
             "steps": self.step,
             "train_s": round(self.elapsed_s, 1),
         }
-        save_checkpoint(self.out / LAST_FILE, self.model, summary, metrics)
+        save_checkpoint(self.out / LAST_FILE, self.kept, summary, metrics)
         if improved:
-            save_checkpoint(self.out / BEST_FILE, self.model, summary, metrics)
+            save_checkpoint(self.out / BEST_FILE, self.kept, summary, metrics)
         assert self.sched is not None
         torch.save(
             {
@@ -231,6 +252,7 @@ class Trainer:
                 "best": self.best,
                 "elapsed_s": self.elapsed_s,
                 "rng": torch.get_rng_state(),
+                **({} if self.ema is None else {"ema": self.ema.state_dict()}),
             },
             self.out / STATE_FILE,
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -58,6 +59,46 @@ def test_run_writes_checkpoints_metrics_and_resumes(samples_dir: Path, tmp_path:
     assert (part / "best.pt").exists() and (part / "summary.json").exists()
 
 
+def test_an_ema_run_saves_the_average_and_resumes_it(samples_dir: Path, tmp_path: Path) -> None:
+    """last.pt holds e_k = d e_(k-1) + (1 - d) w_k over the live weights w_k of every step
+    (e_1 = w_1), not the live weights; an interrupted EMA run resumes to the same average."""
+    cfg = replace(_cfg(1), mse_pretrain_epochs=0, ema_decay=0.5)
+    train = load_split(samples_dir, "train")
+    trainer = Trainer(new_model(cfg, TINY_CITF, train), cfg, tmp_path / "one", World(), {})
+    assert trainer.ema is not None
+    live: list[torch.Tensor] = []
+    update = trainer.ema.update_parameters
+    name = "decoder.head.weight"  # trained at every step
+    param = trainer.model.get_parameter(name)
+
+    def recording(model: torch.nn.Module) -> None:
+        live.append(param.detach().clone())
+        update(model)
+
+    trainer.ema.update_parameters = recording  # type: ignore[method-assign]
+    trainer.fit(train, load_split(samples_dir, "val"))
+    want = live[0]
+    for w in live[1:]:
+        want = 0.5 * want + 0.5 * w
+    saved = load_checkpoint(tmp_path / "one" / "last.pt").model.state_dict()[name]
+    torch.testing.assert_close(saved, want)
+    assert len(live) > 2 and not torch.allclose(saved, param.detach())
+
+    full = train_run(
+        [samples_dir], [samples_dir], tmp_path / "full", replace(cfg, epochs=2), TINY_CITF
+    )
+    part = tmp_path / "part"
+    train_run([samples_dir], [samples_dir], part, cfg, TINY_CITF)
+    resumed = train_run(
+        [samples_dir], [samples_dir], part, replace(cfg, epochs=2), TINY_CITF, resume=True
+    )
+    assert resumed["resumed"] and resumed["steps"] == full["steps"]
+    a = load_checkpoint(tmp_path / "full" / "last.pt").model.state_dict()
+    b = load_checkpoint(part / "last.pt").model.state_dict()
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5, msg=key)
+
+
 def test_time_budget_stops_training(samples_dir: Path, tmp_path: Path) -> None:
     cfg = TrainConfig(epochs=1000, batch_size=16, time_budget_s=2.0, threads=1)
     train = load_split(samples_dir, "train")
@@ -73,6 +114,8 @@ def test_bad_configs_are_rejected(tmp_path: Path) -> None:
         TrainConfig(batch_size=0)
     with pytest.raises(ValueError, match="weight_decay"):
         TrainConfig(weight_decay=-0.1)
+    with pytest.raises(ValueError, match="ema_decay"):
+        TrainConfig(ema_decay=1.0)
     bad = tmp_path / "c.json"
     bad.write_text('{"learning_rate": 1}')
     with pytest.raises(ValueError, match="unknown training config keys"):
