@@ -97,7 +97,7 @@ def _run_spacetime(args: argparse.Namespace) -> int:
     if df.empty:
         raise CliError(f"{args.table}: no rows along +x" + (f" in lane {args.lane}" if
                        args.lane is not None else ""))  # fmt: skip
-    speed = np.hypot(df["vx"], df["vy"]).to_numpy()
+    speed = np.hypot(df["vx"].to_numpy(), df["vy"].to_numpy())
     x_edges = np.arange(df["x"].min(), df["x"].max() + 20.0, 20.0)
     t_edges = np.arange(df["t"].min(), df["t"].max() + 5.0, 5.0)
     total, _, _ = np.histogram2d(df["t"], df["x"], [t_edges, x_edges], weights=speed)
