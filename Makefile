@@ -101,8 +101,9 @@ ablations: us101-split-data
 	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
 
 # The runs docs/results.md and docs/default-model.md show (the cross-validated baselines
-# and scene-centric recipes, the default recipe's folds; the shipped model is the default
-# recipe trained on every fold, so its held-out numbers are that recipe's), then the pages.
+# and scene-centric recipes, the default recipe's folds and the 14-epoch recipe judged
+# beside it; the shipped model is the default recipe trained on every fold, so its
+# held-out numbers are that recipe's), then the pages.
 .PHONY: results
 results: cv-baselines cv-scene cv-sim-data
 	$(CV) --recipe configs/cv/citf-scene-real-mirror.json --out $(RUNS)/cv/citf-scene-real-mirror \
@@ -110,6 +111,8 @@ results: cv-baselines cv-scene cv-sim-data
 	$(CV) --recipe configs/cv/citf-scene-sim-mirror.json --out $(RUNS)/cv/citf-scene-sim-mirror \
 		--jobs 2
 	$(CV) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) --jobs 2
+	$(CV) --recipe configs/cv/citf-scene-real-mirror-14ep.json \
+		--out $(RUNS)/cv/citf-scene-real-mirror-14ep --jobs 2
 	$(BIN)/citf report --spec docs/results.spec.json
 	$(BIN)/citf report --spec docs/default-model.spec.json --out docs/default-model.md \
 		--figures docs/figures/default-model
