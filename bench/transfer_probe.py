@@ -119,7 +119,7 @@ def main() -> None:
     total = {"model": np.zeros((2, len(STEPS))), "cv": np.zeros((2, len(STEPS)))}
     for f in range(5):
         rows = torch.from_numpy(np.flatnonzero(fold == f))
-        best = args.run / f"fold-{f}" / f"stage-{0}" / "best.pt"
+        best = sorted((args.run / f"fold-{f}").glob("stage-*"))[-1] / "best.pt"  # last stage
         for key, spec in (("model", str(best)), ("cv", "cv")):
             total[key] += np.stack(squared_errors(spec, data, rows))
     rmse = {k: np.sqrt(v[0] / v[1]) for k, v in total.items()}
