@@ -4,13 +4,16 @@ fewer vehicles (what a vehicle's own sensors see of a dense scene) or smoothed t
 
     .venv/bin/python bench/transfer_probe.py RUN_DIR [--domain highway|urban]
                      [--variant none|sparse|smooth] [--keep 0.25] [--stride 5]
+                     [--protocol configs/cv/protocol.json]
 
-RUN_DIR is a ``citf cv`` run with all five folds: each window is scored by the fold model
-that never saw its recording group, as in ``citf cv``. ``sparse`` keeps each vehicle of a
-recording with probability ``--keep`` (seed 0); ``smooth`` replaces every track of at
+RUN_DIR is a ``citf cv`` run of the protocol with all its folds: each window is scored by
+the fold model that never saw its recording group, with the statistics and the paired
+bootstrap over recording groups of ``citf cv --compare``. ``sparse`` keeps each vehicle of
+a recording with probability ``--keep`` (seed 0); ``smooth`` replaces every track of at
 least 2 s by a Savitzky-Golay fit (2 s window, quadratic) with v and a its derivatives.
-Features are recomputed on the altered scenes by ``citf data samples``. Prints RMSE at
-1-5 s of the recipe and CV and their ratio, pooled over the folds. Needs ``make cv-data``.
+Features are recomputed on the altered scenes by ``citf data samples``. Prints the points
+and the recipe's RMSE at 1-5 s and ADE over CV's, with intervals. Needs ``make cv-data``
+(the domain's canonical table ``data/NAME.parquet``, NAME its samples folder's name).
 """
 
 from __future__ import annotations
@@ -25,14 +28,19 @@ import pandas as pd
 import torch
 from scipy.signal import savgol_filter
 
+from citf_core.crossval.data import subset
+from citf_core.crossval.protocol import Domain, Protocol
+from citf_core.crossval.report import by_group
+from citf_core.evaluation.accumulate import batch_target_stats
+from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import assign_folds, recording_group
 from citf_core.evaluation.run import load_any_model
-from citf_core.model.inputs import predict, wants_scene
-from citf_core.sampling.shards import load_split
+from citf_core.model.inputs import wants_scene
+from citf_core.reporting.cv_tables import interval_text
+from citf_core.sampling.shards import SampleTensors, load_split
 
-DOMAINS = {"highway": ("us101", r"US101-(\d+)_"), "urban": ("lankershim", r"Lanker-2_(\d+)_")}
-STEPS = (4, 9, 14, 19, 24)  # 1-5 s at 5 Hz
 DT_S = 0.1  # the tables' rate
+BATCH = 512
 
 
 def smooth(table: pd.DataFrame, window: int = 21) -> pd.DataFrame:
@@ -60,9 +68,9 @@ def sparse(table: pd.DataFrame, keep: float) -> pd.DataFrame:
     return table.merge(chosen, on=["recording", "vehicle_id"])
 
 
-def samples(domain: str, variant: str, keep: float, stride: int) -> Path:
+def samples(domain: Domain, variant: str, keep: float, stride: int) -> Path:
     """The variant's samples folder under runs/probe (made once)."""
-    name, regex = DOMAINS[domain]
+    name = domain.samples[0].name
     out = Path("runs/probe") / f"{name}-{variant}-{keep}-{stride}"
     if (out / "manifest.json").exists():
         return out
@@ -75,28 +83,18 @@ def samples(domain: str, variant: str, keep: float, stride: int) -> Path:
     path = out.with_suffix(".parquet")
     table.to_parquet(path)
     cmd = [sys.executable, "-m", "citf_cli", "data", "samples", str(path), "--out", str(out),
-           "--stride", str(stride), "--split-by", "none", "--group-regex", regex,
+           "--stride", str(stride), "--split-by", "none", "--group-regex", domain.group_regex,
            "--no-progress"]  # fmt: skip
     subprocess.run(cmd, check=True)
     return out
 
 
-@torch.no_grad()
-def squared_errors(spec: str, data: Path, rows: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
-    """Summed squared error of the most probable mode and points at each of STEPS."""
+def window_stats(spec: str, windows: SampleTensors) -> np.ndarray:
+    """Per-window statistics (W, S) of a model or physics baseline, as ``citf cv`` keeps."""
     model = load_any_model(spec).module
-    split = load_split(data, "train")
-    sq, n = np.zeros(len(STEPS)), np.zeros(len(STEPS))
-    for start in range(0, len(rows), 512):
-        batch = split.batch_for(rows[start : start + 512], wants_scene(model))
-        p = predict(model, batch)
-        best = p.mu_m[torch.arange(p.mu_m.shape[0]), p.mode_prob.argmax(1)]
-        assert batch.future_xy_m is not None and batch.future_mask is not None
-        err = (best - batch.future_xy_m).pow(2).sum(-1)[:, STEPS]
-        seen = batch.future_mask[:, STEPS]
-        sq += (err * seen).sum(0).numpy()
-        n += seen.sum(0).numpy()
-    return sq, n
+    scene = wants_scene(model)
+    batches = (windows.batch_for(slice(i, i + BATCH), scene) for i in range(0, len(windows), BATCH))
+    return batch_target_stats(model, batches)
 
 
 def main() -> None:
@@ -104,30 +102,39 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("run", type=Path)
-    p.add_argument("--domain", choices=sorted(DOMAINS), default="highway")
+    p.add_argument("--domain", default="highway")
     p.add_argument("--variant", choices=["none", "sparse", "smooth"], default="sparse")
     p.add_argument("--keep", type=float, default=0.25)
     p.add_argument("--stride", type=int, default=5)
+    p.add_argument("--protocol", type=Path, default=Path("configs/cv/protocol.json"))
     args = p.parse_args()
     torch.set_num_threads(1)
-    data = samples(args.domain, args.variant, args.keep, args.stride)
-    regex = DOMAINS[args.domain][1]
-    recording = load_split(data, "train").recording
-    group = np.array([recording_group(str(r), regex) for r in recording])
-    fold_of = assign_folds(set(group.tolist()), 5)
+    protocol = Protocol.from_file(args.protocol)
+    domain = next(d for d in protocol.domains if d.name == args.domain)
+    split = load_split(samples(domain, args.variant, args.keep, args.stride), "train")
+    names = np.array([str(r) for r in split.recording])
+    group = [recording_group(n, domain.group_regex) for n in names]
+    fold_of = assign_folds(set(group), protocol.folds)
     fold = np.array([fold_of[g] for g in group])
-    total = {"model": np.zeros((2, len(STEPS))), "cv": np.zeros((2, len(STEPS)))}
-    for f in range(5):
-        rows = torch.from_numpy(np.flatnonzero(fold == f))
-        best = sorted((args.run / f"fold-{f}").glob("stage-*"))[-1] / "best.pt"  # last stage
-        for key, spec in (("model", str(best)), ("cv", "cv")):
-            total[key] += np.stack(squared_errors(spec, data, rows))
-    rmse = {k: np.sqrt(v[0] / v[1]) for k, v in total.items()}
-    print(f"{args.run} on {args.domain} ({args.variant}, {len(fold)} windows), 1-5 s:")
-    print("  points " + " / ".join(f"{int(x)}" for x in total["cv"][1]))
-    for key in ("model", "cv"):
-        print(f"  {key:5s} RMSE " + " / ".join(f"{x:.2f}" for x in rmse[key]))
-    print("  ratio " + " / ".join(f"{x:.3f}" for x in rmse["model"] / rmse["cv"]))
+    model_stats, cv_stats, scored = [], [], []
+    for f in range(protocol.folds):
+        rows = np.flatnonzero(fold == f)
+        windows = subset(split, rows)
+        last_stage = sorted((args.run / f"fold-{f}").glob("stage-*"))[-1]
+        model_stats.append(window_stats(str(last_stage / "best.pt"), windows))
+        cv_stats.append(window_stats("cv", windows))
+        scored.append(names[rows])
+    recordings = np.concatenate(scored)
+    groups, model = by_group(recordings, np.concatenate(model_stats), domain.group_regex)
+    _, cv = by_group(recordings, np.concatenate(cv_stats), domain.group_regex)
+    counts = draw_counts(len(groups), protocol.draws, protocol.seed)
+    report = bootstrap_report(model, counts, protocol.level, reference=cv)
+    ratio, points = report["ratio_to_reference"], report["points_at_horizon"]
+    shown = " / ".join(f"{points[h]:,}" for h in points)
+    print(f"{args.run} on {args.domain} ({args.variant}): {len(names)} windows, "
+          f"{len(groups)} groups, points {shown}")  # fmt: skip
+    rmse = " / ".join(interval_text(ratio["rmse_m"][h], 3) for h in sorted(ratio["rmse_m"]))
+    print(f"  over CV: RMSE 1-5 s {rmse}, ADE {interval_text(ratio['ade_m'], 3)}")
 
 
 if __name__ == "__main__":
