@@ -44,18 +44,29 @@ def _cfg(epochs: int) -> TrainConfig:
     )
 
 
-def test_run_writes_checkpoints_metrics_and_resumes(samples_dir: Path, tmp_path: Path) -> None:
-    full = train_run([samples_dir], [samples_dir], tmp_path / "full", _cfg(3), TINY_CITF)
+def _assert_resumes_as_if_uninterrupted(
+    samples_dir: Path, tmp_path: Path, cfg: TrainConfig
+) -> Path:
+    """Train cfg.epochs at once and in two runs (one epoch short, then resumed): both
+    last.pt agree; returns the resumed run's folder."""
+    full = train_run([samples_dir], [samples_dir], tmp_path / "full", cfg, TINY_CITF)
     part = tmp_path / "part"
-    train_run([samples_dir], [samples_dir], part, _cfg(2), TINY_CITF)
+    short = replace(cfg, epochs=cfg.epochs - 1)
+    train_run([samples_dir], [samples_dir], part, short, TINY_CITF)
     with (part / "metrics.csv").open() as f:
-        assert [r["epoch"] for r in csv.DictReader(f)] == ["1", "2"]
-    resumed = train_run([samples_dir], [samples_dir], part, _cfg(3), TINY_CITF, resume=True)
-    assert resumed["resumed"] and resumed["epochs"] == 3 and resumed["steps"] == full["steps"]
+        assert [r["epoch"] for r in csv.DictReader(f)] == [str(e + 1) for e in range(short.epochs)]
+    resumed = train_run([samples_dir], [samples_dir], part, cfg, TINY_CITF, resume=True)
+    assert resumed["resumed"] and resumed["epochs"] == cfg.epochs
+    assert resumed["steps"] == full["steps"]
     a = load_checkpoint(tmp_path / "full" / "last.pt").model.state_dict()
     b = load_checkpoint(part / "last.pt").model.state_dict()
     for name in a:
         torch.testing.assert_close(a[name], b[name], rtol=1e-4, atol=1e-5, msg=name)
+    return part
+
+
+def test_run_writes_checkpoints_metrics_and_resumes(samples_dir: Path, tmp_path: Path) -> None:
+    part = _assert_resumes_as_if_uninterrupted(samples_dir, tmp_path, _cfg(3))
     assert (part / "best.pt").exists() and (part / "summary.json").exists()
 
 
@@ -84,19 +95,7 @@ def test_an_ema_run_saves_the_average_and_resumes_it(samples_dir: Path, tmp_path
     torch.testing.assert_close(saved, want)
     assert len(live) > 2 and not torch.allclose(saved, param.detach())
 
-    full = train_run(
-        [samples_dir], [samples_dir], tmp_path / "full", replace(cfg, epochs=2), TINY_CITF
-    )
-    part = tmp_path / "part"
-    train_run([samples_dir], [samples_dir], part, cfg, TINY_CITF)
-    resumed = train_run(
-        [samples_dir], [samples_dir], part, replace(cfg, epochs=2), TINY_CITF, resume=True
-    )
-    assert resumed["resumed"] and resumed["steps"] == full["steps"]
-    a = load_checkpoint(tmp_path / "full" / "last.pt").model.state_dict()
-    b = load_checkpoint(part / "last.pt").model.state_dict()
-    for key in a:
-        torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5, msg=key)
+    _assert_resumes_as_if_uninterrupted(samples_dir, tmp_path, replace(cfg, epochs=2))
 
 
 def test_time_budget_stops_training(samples_dir: Path, tmp_path: Path) -> None:
