@@ -151,6 +151,17 @@ cv-data: setup
 	$(BIN)/citf data samples $(DATA)/i80.parquet --out $(CV_DATA)/i80 --stride 1 --split-by none \
 		--no-progress
 
+# The same scenes with three derived copies of each beside it, for recipes that train on
+# them (configs/cv/protocol-aug.json): mirrored, smoothed as a tracker's filter would, and
+# thinned to a quarter of the vehicles as one vehicle's sensors would see them (~4 min).
+.PHONY: cv-aug-data
+cv-aug-data: cv-data
+	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/cv-aug/us101 --stride 1 \
+		--split-by none --group-regex 'US101-(\d+)_' --mirror --smooth --thin 0.25 --no-progress
+	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(DATA)/cv-aug/lankershim \
+		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
+		--no-progress
+
 cv-baselines: setup
 	mkdir -p $(RUNS)/cv
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m; done

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from citf_core.evaluation.folds import assign_folds, is_derived, recording_group
+from citf_core.data.derived import is_derived
+from citf_core.evaluation.folds import assign_folds, recording_group
 from citf_core.sampling.shards import load_all_splits
 
 DOMAINS = {

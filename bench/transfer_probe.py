@@ -3,14 +3,14 @@ fewer vehicles (what a vehicle's own sensors see of a dense scene) or smoothed t
 (what a tracker's filter hands on), against constant velocity on the same windows.
 
     .venv/bin/python bench/transfer_probe.py RUN_DIR [--domain highway|urban]
-                     [--variant none|sparse|smooth] [--keep 0.25] [--stride 5]
+                     [--variant none|thin|smooth] [--keep 0.25] [--stride 5]
                      [--protocol configs/cv/protocol.json]
 
 RUN_DIR is a ``citf cv`` run of the protocol with all its folds: each window is scored by
 the fold model that never saw its recording group, with the statistics and the paired
-bootstrap over recording groups of ``citf cv --compare``. ``sparse`` keeps each vehicle of
-a recording with probability ``--keep`` (seed 0); ``smooth`` replaces every track of at
-least 2 s by a Savitzky-Golay fit (2 s window, quadratic) with v and a its derivatives.
+bootstrap over recording groups of ``citf cv --compare``. ``thin`` keeps each vehicle of
+a recording with probability ``--keep``, ``smooth`` refits every track of at least 2 s
+(the same copies as ``citf data samples --thin/--smooth``, ``citf_core.data.augment``).
 Features are recomputed on the altered scenes by ``citf data samples``. Prints the points
 and the recipe's RMSE at 1-5 s and ADE over CV's, with intervals. Needs ``make cv-data``
 (the domain's canonical table ``data/NAME.parquet``, NAME its samples folder's name).
@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
-from scipy.signal import savgol_filter
 
 from citf_core.crossval.data import subset
 from citf_core.crossval.protocol import Domain, Protocol
 from citf_core.crossval.report import by_group
+from citf_core.data.augment import smooth_table, thin_table
 from citf_core.evaluation.accumulate import batch_target_stats
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import assign_folds, recording_group
@@ -39,33 +39,7 @@ from citf_core.model.inputs import wants_scene
 from citf_core.reporting.cv_tables import interval_text
 from citf_core.sampling.shards import SampleTensors, load_split
 
-DT_S = 0.1  # the tables' rate
 BATCH = 512
-
-
-def smooth(table: pd.DataFrame, window: int = 21) -> pd.DataFrame:
-    """Every track of at least ``window`` rows refitted; v, a and heading from the fit."""
-    out = table.sort_values(["recording", "vehicle_id", "t"]).copy()
-    for _, rows in out.groupby(["recording", "vehicle_id"], sort=False).groups.items():
-        if len(rows) < window:
-            continue
-        for axis in ("x", "y"):
-            raw = out.loc[rows, axis].to_numpy()
-            out.loc[rows, axis] = savgol_filter(raw, window, 2)
-            out.loc[rows, f"v{axis}"] = savgol_filter(raw, window, 2, deriv=1, delta=DT_S)
-            out.loc[rows, f"a{axis}"] = savgol_filter(raw, window, 2, deriv=2, delta=DT_S)
-        v = out.loc[rows, ["vx", "vy"]].to_numpy()
-        moving = np.hypot(v[:, 0], v[:, 1]) > 1.0
-        heading = out.loc[rows, "heading"].to_numpy()
-        out.loc[rows, "heading"] = np.where(moving, np.arctan2(v[:, 1], v[:, 0]), heading)
-    return out
-
-
-def sparse(table: pd.DataFrame, keep: float) -> pd.DataFrame:
-    """Each (recording, vehicle) kept with probability ``keep``."""
-    tracks = table[["recording", "vehicle_id"]].drop_duplicates()
-    chosen = tracks[np.random.default_rng(0).random(len(tracks)) < keep]
-    return table.merge(chosen, on=["recording", "vehicle_id"])
 
 
 def samples(domain: Domain, variant: str, keep: float, stride: int) -> Path:
@@ -76,9 +50,9 @@ def samples(domain: Domain, variant: str, keep: float, stride: int) -> Path:
         return out
     table = pd.read_parquet(f"data/{name}.parquet")
     if variant == "smooth":
-        table = smooth(table)
-    elif variant == "sparse":
-        table = sparse(table, keep)
+        table = smooth_table(table)
+    elif variant == "thin":
+        table = thin_table(table, keep)
     out.parent.mkdir(parents=True, exist_ok=True)
     path = out.with_suffix(".parquet")
     table.to_parquet(path)
@@ -103,7 +77,7 @@ def main() -> None:
     )
     p.add_argument("run", type=Path)
     p.add_argument("--domain", default="highway")
-    p.add_argument("--variant", choices=["none", "sparse", "smooth"], default="sparse")
+    p.add_argument("--variant", choices=["none", "thin", "smooth"], default="thin")
     p.add_argument("--keep", type=float, default=0.25)
     p.add_argument("--stride", type=int, default=5)
     p.add_argument("--protocol", type=Path, default=Path("configs/cv/protocol.json"))

@@ -15,7 +15,7 @@ from citf_core.io import atomic_path
 if TYPE_CHECKING:
     import pandas as pd
 
-    from citf_core.sampling.pipeline import SplitRule
+    from citf_core.sampling.pipeline import Derive, SplitRule
 
 
 def add_samples(sub: Any) -> None:
@@ -54,6 +54,18 @@ def add_samples(sub: Any) -> None:
         "--mirror",
         action="store_true",
         help="add a left-right mirrored copy of every training track's windows to train",
+    )
+    p.add_argument(
+        "--smooth",
+        action="store_true",
+        help="add a copy of every recording with Savitzky-Golay-smoothed tracks to train",
+    )
+    p.add_argument(
+        "--thin",
+        type=float,
+        default=None,
+        metavar="KEEP",
+        help="add a copy of every recording keeping this share of its vehicles to train",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=run_samples)
@@ -113,6 +125,17 @@ def _check_written(manifest: dict[str, Any], rule: SplitRule, args: argparse.Nam
         )
 
 
+def _derive(args: argparse.Namespace) -> Derive:
+    """The derived copies the flags ask for (ValueError for a share outside (0, 1))."""
+    from citf_core.sampling.pipeline import THIN_KEEP, Derive
+
+    flags = {"mirror": args.mirror, "smooth": args.smooth, "thin": args.thin is not None}
+    kinds = tuple(k for k, on in flags.items() if on)
+    if args.thin is not None and not 0 < args.thin < 1:
+        raise ValueError(f"--thin must be in (0, 1), got {args.thin}")
+    return Derive(kinds, THIN_KEEP if args.thin is None else args.thin)
+
+
 def run_samples(args: argparse.Namespace) -> int:
     """Handler of ``citf data samples``."""
     from citf_core.features import FeatureConfig
@@ -140,6 +163,7 @@ def run_samples(args: argparse.Namespace) -> int:
             test_groups=tuple(g for g in args.test_groups.split(",") if g),
             fraction=args.fraction,
         )
+        derive = _derive(args)
     except (ValueError, TypeError) as exc:
         raise CliError(str(exc)) from exc
     limit_blas_threads(1)
@@ -155,13 +179,13 @@ def run_samples(args: argparse.Namespace) -> int:
                     stride=args.stride,
                     drop_frames=args.drop_frames,
                     progress=bar.update,
-                    mirror=args.mirror,
+                    derive=derive,
                 )
         except ValueError as exc:
             raise CliError(one_line(exc)) from exc
         _check_written(manifest, rule, args)
     counts = ", ".join(f"{k} {v}" for k, v in manifest["counts"].items())
-    if args.mirror:
-        counts += f"; {manifest['mirror']['train_samples']} of train mirrored"
+    for kind in derive.kinds:
+        counts += f"; {manifest['derived'][kind]['train_samples']} of train {kind} copies"
     print(f"wrote {sum(manifest['counts'].values())} samples to {args.out} ({counts})")
     return 0

@@ -11,7 +11,8 @@ import numpy as np
 import torch
 
 from citf_core.crossval.protocol import Domain
-from citf_core.evaluation.folds import assign_folds, is_derived, recording_group
+from citf_core.data.derived import derived_kind
+from citf_core.evaluation.folds import assign_folds, recording_group
 from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.training.run import check_same_windows, concat, read_samples_manifest
 
@@ -31,7 +32,8 @@ def read_manifests(folders: Iterable[Path]) -> dict[str, Any]:
 @dataclass(frozen=True)
 class DomainData:
     """All windows of one domain. fold: (W,) the fold of each window's group;
-    derived: (W,) True for augmented copies (trained on with their group, never scored)."""
+    derived: (W,) the kind of derived copy of each window's recording, "" for originals
+    (a derived copy is trained on with its group, never scored)."""
 
     name: str
     samples: SampleTensors
@@ -39,11 +41,10 @@ class DomainData:
     derived: np.ndarray
     groups_of_fold: dict[int, list[str]]
 
-    def windows(self, folds: Iterable[int], derived: bool) -> np.ndarray:
-        """Indices of the windows in ``folds`` (augmented copies only if ``derived``)."""
-        chosen = np.isin(self.fold, list(folds))
-        if not derived:
-            chosen &= ~self.derived
+    def windows(self, folds: Iterable[int], derived: Iterable[str] = ()) -> np.ndarray:
+        """Indices of the original windows in ``folds`` and of their copies of the kinds
+        ``derived``."""
+        chosen = np.isin(self.fold, list(folds)) & np.isin(self.derived, ["", *derived])
         return np.flatnonzero(chosen)
 
 
@@ -59,7 +60,7 @@ def load_domain(domain: Domain, k: int) -> DomainData:
         group = {str(r): recording_group(str(r), domain.group_regex) for r in names}
     except ValueError as exc:
         raise ValueError(f"domain {domain.name}: {exc}") from None
-    originals = {group[str(r)] for r in names if not is_derived(str(r))}
+    originals = {group[str(r)] for r in names if not derived_kind(str(r))}
     try:
         fold_of = assign_folds(originals, k)
     except ValueError as exc:
@@ -72,7 +73,8 @@ def load_domain(domain: Domain, k: int) -> DomainData:
         )
     fold_of_recording = {r: fold_of[g] for r, g in group.items()}
     fold = np.array([fold_of_recording[str(r)] for r in samples.recording], dtype=np.int64)
-    derived = np.array([is_derived(str(r)) for r in samples.recording], dtype=bool)
+    kind_of = {str(r): derived_kind(str(r)) for r in names}
+    derived = np.array([kind_of[str(r)] for r in samples.recording])
     groups_of_fold: dict[int, list[str]] = {i: [] for i in range(k)}
     for g, i in fold_of.items():
         groups_of_fold[i].append(g)

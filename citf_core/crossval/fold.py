@@ -48,13 +48,13 @@ def _stage_data(
     domains: list[DomainData],
     train_folds: list[int],
     extra: dict[str, Any],
-    mirror: bool,
+    derived: tuple[str, ...],
     windows: bool,
 ) -> SampleTensors:
     parts = []
     for entry in stage.data:
         if entry == REAL:
-            parts += [subset(d.samples, d.windows(train_folds, derived=mirror)) for d in domains]
+            parts += [subset(d.samples, d.windows(train_folds, derived)) for d in domains]
         else:
             if entry not in extra:
                 # a scene model reads no windows: a tenth of the memory for big sets
@@ -67,7 +67,7 @@ def _validation(
     domains: list[DomainData], val_fold: int | None, train: SampleTensors, seed: int
 ) -> SampleTensors:
     if val_fold is not None:
-        return concat([subset(d.samples, d.windows([val_fold], derived=False)) for d in domains])
+        return concat([subset(d.samples, d.windows([val_fold])) for d in domains])
     g = torch.Generator().manual_seed(seed)
     pick = torch.randperm(len(train), generator=g)[:VAL_WINDOWS_WITHOUT_FOLD].numpy()
     return subset(train, np.sort(pick))
@@ -94,7 +94,7 @@ def _train_stage(
 ) -> None:
     """Train one stage into ``stage_dir`` (resuming its state.pt) and mark it done."""
     windows = recipe.model not in SCENE_KINDS
-    train = _stage_data(stage, domains, plan.train_folds, extra, recipe.mirror, windows)
+    train = _stage_data(stage, domains, plan.train_folds, extra, recipe.derived, windows)
     cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
     val = _validation(domains, plan.val_fold, train, cfg.seed)
     described = {
@@ -206,7 +206,7 @@ def run_fold(
     reference = build_model("cv")
     arrays: dict[str, np.ndarray] = {"columns": np.array(STAT_COLUMNS)}
     for d in domains:
-        test = subset(d.samples, d.windows([fold], derived=False))
+        test = subset(d.samples, d.windows([fold]))
         recordings, model_sums = per_recording(_stats(model, test, dt_s), test.recording)
         _, ref_sums = per_recording(_stats(reference, test, dt_s), test.recording)
         arrays |= {

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from citf_core.data.derived import DERIVED_KINDS
 from citf_core.model.registry import TRAINABLE_KINDS
 from citf_core.training.config import TrainConfig
 
@@ -31,6 +32,15 @@ def _known_keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ValueError(f"{where}: unknown keys {unknown} (allowed: {sorted(allowed)})")
+
+
+def _derived_kinds(derived: Any, mirror: Any, path: Path) -> tuple[str, ...]:
+    """A recipe file's ``derived`` list, with ``"mirror": true`` as another way to say it."""
+    if not isinstance(mirror, bool):
+        raise ValueError(f"{path}: mirror must be true or false")
+    if not isinstance(derived, list) or not all(isinstance(k, str) for k in derived):
+        raise ValueError(f"{path}: derived must be a list of names")
+    return tuple(derived) + (("mirror",) if mirror and "mirror" not in derived else ())
 
 
 @dataclass(frozen=True)
@@ -142,15 +152,17 @@ class Recipe:
     not trained on is its score a held-out one). ``select``:
     the checkpoint each fold evaluates, the best on an inner validation fold (one of the
     training folds, held out of training) or the last of training on all training folds.
-    ``mirror``: train on the mirrored copies of the training recordings too (the domains'
-    samples folders must hold them: ``citf data samples --mirror``)."""
+    ``derived``: the kinds of derived copies of the training recordings (mirror, smooth,
+    thin) trained on too; the domains' samples folders must hold them (``citf data samples
+    --mirror --smooth --thin KEEP``). A recipe file may say ``"mirror": true`` for
+    ``"derived": ["mirror"]``."""
 
     name: str
     model: str
     stages: tuple[Stage, ...] = ()
     select: str = "best"
     train_domains: tuple[str, ...] | None = None
-    mirror: bool = False
+    derived: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.model not in (*PHYSICS_KINDS, *TRAINABLE_KINDS) and not Path(self.model).exists():
@@ -158,8 +170,12 @@ class Recipe:
                 f"recipe {self.name}: model must be one of {[*PHYSICS_KINDS, *TRAINABLE_KINDS]} "
                 "or an exported model folder or checkpoint"
             )
-        if not isinstance(self.mirror, bool):
-            raise ValueError(f"recipe {self.name}: mirror must be true or false")
+        unknown = [k for k in self.derived if k not in DERIVED_KINDS]
+        if unknown or len(set(self.derived)) != len(self.derived):
+            raise ValueError(
+                f"recipe {self.name}: derived must name distinct kinds of {list(DERIVED_KINDS)}, "
+                f"got {list(self.derived)}"
+            )
         if self.select not in SELECTIONS:
             raise ValueError(f"recipe {self.name}: select must be one of {SELECTIONS}")
         if self.trained and not self.stages:
@@ -188,7 +204,9 @@ class Recipe:
             )
         data = _read_json(path)
         _known_keys(
-            data, {"name", "model", "stages", "select", "train_domains", "mirror"}, str(path)
+            data,
+            {"name", "model", "stages", "select", "train_domains", "mirror", "derived"},
+            str(path),
         )
         stages = []
         for i, raw in enumerate(data.pop("stages", []) or []):
@@ -203,11 +221,13 @@ class Recipe:
             except ValueError as exc:
                 raise ValueError(f"{path}: stage {i}: {exc}") from exc
         domains = data.pop("train_domains", None)
+        derived = _derived_kinds(data.pop("derived", []), data.pop("mirror", False), path)
         return Recipe(
             name=str(data.pop("name", path.stem)),
             model=str(data.pop("model", "citf")),
             stages=tuple(stages),
             train_domains=None if domains is None else tuple(domains),
+            derived=derived,
             **data,
         )
 
@@ -217,6 +237,6 @@ class Recipe:
             "model": self.model,
             "select": self.select,
             "train_domains": None if self.train_domains is None else list(self.train_domains),
-            "mirror": self.mirror,
+            "derived": list(self.derived),
             "stages": [{"data": list(s.data), "train": s.train} for s in self.stages],
         }

@@ -9,6 +9,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from citf_core.crossval.data import DomainData, load_domain, read_manifests
 from citf_core.crossval.fold import run_fold, train_stages
 from citf_core.crossval.protocol import REAL, Protocol, Recipe
@@ -30,10 +32,12 @@ def _check(
     if unknown:
         raise ValueError(f"recipe {recipe.name}: train_domains {unknown} not in {names}")
     domains = [load_domain(d, protocol.folds) for d in protocol.domains]
-    if recipe.mirror and not any(d.derived.any() for d in domains):
+    held = {str(k) for d in domains for k in np.unique(d.derived)}
+    missing = [k for k in recipe.derived if k not in held]
+    if missing:
         raise ValueError(
-            f"recipe {recipe.name} trains on mirrored copies, but no domain's samples hold any "
-            "(make them with citf data samples --mirror)"
+            f"recipe {recipe.name} trains on derived copies {missing}, but no domain's samples "
+            f"hold any (make them with citf data samples --{' --'.join(missing)})"
         )
     if recipe.trained and recipe.select == "best" and protocol.folds < 3:
         raise ValueError("select 'best' holds out an inner fold: it needs at least 3 folds")

@@ -12,26 +12,10 @@ import pandas as pd
 
 from citf_core.data.kinematics import wrap_angle
 
-MIRROR_MARK = "~mirror"  # recording name of a mirrored copy: "<recording>~mirror"
-
-
-def mirrored_name(recording: str) -> str:
-    """The name of the mirrored copy of ``recording``."""
-    return f"{recording}{MIRROR_MARK}"
-
-
-def original_name(recording: str) -> str:
-    """The recording a (possibly) mirrored one was made from; itself if not mirrored."""
-    return recording.removesuffix(MIRROR_MARK)
-
-
-def is_mirrored(recording: str) -> bool:
-    """Whether ``recording`` is a mirrored copy."""
-    return recording.endswith(MIRROR_MARK)
-
 
 def mirror_table(df: pd.DataFrame) -> pd.DataFrame:
-    """The canonical table ``df`` mirrored about the world x axis, recordings renamed.
+    """The canonical table ``df`` mirrored about the world x axis (names unchanged: the
+    sampler names the copy).
 
     ``y, vy, ay`` change sign and ``heading`` becomes ``-heading`` (wrapped to (-pi, pi]).
     Lanes are renumbered ``N + 1 - lane_id`` with N the largest lane id among the
@@ -43,7 +27,6 @@ def mirror_table(df: pd.DataFrame) -> pd.DataFrame:
         out[col] = -df[col].to_numpy(dtype=np.float64)
     out["heading"] = wrap_angle(-df["heading"].to_numpy(dtype=np.float64))
     out["lane_id"] = _reversed_lanes(df)
-    out["recording"] = [mirrored_name(str(r)) for r in df["recording"]]
     return out
 
 

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from citf_core.data.mirror import is_mirrored, original_name
+from citf_core.data.derived import original_name
 
 
 def natural_key(text: str) -> tuple[tuple[int, int | str], ...]:
@@ -30,12 +30,6 @@ def recording_group(recording: str, group_regex: str) -> str:
     if match is None:
         raise ValueError(f"recording {original!r} does not match the group regex {group_regex!r}")
     return match.group(1) if match.groups() else match.group(0)
-
-
-def is_derived(recording: str) -> bool:
-    """True for an augmented (mirrored) copy of a recording: it belongs to its original's
-    group and is only ever trained on."""
-    return is_mirrored(recording)
 
 
 def assign_folds(groups: Iterable[str], k: int) -> dict[str, int]:

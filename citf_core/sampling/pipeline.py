@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from citf_core.batch import LATERAL_MANEUVERS, LONGITUDINAL_MANEUVERS
-from citf_core.data.mirror import is_mirrored, mirror_table, mirrored_name, original_name
+from citf_core.data.augment import smooth_table, thin_table
+from citf_core.data.derived import DERIVED_KINDS, derived_kind, derived_name, original_name
+from citf_core.data.mirror import mirror_table
 from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.maker import SampleSet, make_samples
@@ -32,6 +34,7 @@ if TYPE_CHECKING:
 
 SAMPLES_SCHEMA_VERSION = 1
 SEGMENT_MARK = "@"  # recording name of a road segment: "<recording>@<start>m"
+THIN_KEEP = 0.25  # share of a recording's vehicles a thinned copy keeps
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,7 @@ class SplitRule:
                 raise ValueError(f"--group-regex is not a regular expression: {exc}") from None
 
     def group(self, recording: str) -> str:
-        """The group key of a recording; a mirrored copy is in its original's group."""
+        """The group key of a recording; a derived copy is in its original's group."""
         recording = original_name(recording)
         if self.group_regex is None:
             return recording
@@ -80,7 +83,7 @@ class SplitRule:
     def split(self, recording: str, vehicle_id: int) -> str:
         """The split of one track: explicit groups first, else a hash of group or track.
 
-        A mirrored copy's track has the split of the original track.
+        A derived copy's track has the split of the original track.
         """
         recording = original_name(recording)
         group = self.group(recording)
@@ -120,16 +123,45 @@ class _Counts:
         default_factory=lambda: {s: [0, 0, 0] for s in SPLITS}
     )
     recordings: list[str] = field(default_factory=list)
-    mirrored_recordings: list[str] = field(default_factory=list)
-    mirrored_samples: int = 0
+    derived_recordings: dict[str, list[str]] = field(
+        default_factory=lambda: {k: [] for k in DERIVED_KINDS}
+    )
+    derived_samples: dict[str, int] = field(default_factory=lambda: dict.fromkeys(DERIVED_KINDS, 0))
 
-    def add(self, split: str, lat: np.ndarray, lon: np.ndarray, mirrored: bool) -> None:
+    def add(self, split: str, lat: np.ndarray, lon: np.ndarray, kind: str) -> None:
+        """Count the windows of one scene routed to ``split`` (``kind``: "" or derived)."""
         self.samples[split] += int(lat.size)
-        self.mirrored_samples += int(lat.size) if mirrored else 0
+        if kind:
+            self.derived_samples[kind] += int(lat.size)
         for i, n in enumerate(np.bincount(lat, minlength=3)):
             self.lateral[split][i] += int(n)
         for i, n in enumerate(np.bincount(lon, minlength=3)):
             self.longitudinal[split][i] += int(n)
+
+
+@dataclass(frozen=True)
+class Derive:
+    """Which derived copies of every recording to sample beside it, into train only:
+    ``kinds`` of :data:`~citf_core.data.derived.DERIVED_KINDS`; a thinned copy keeps each
+    vehicle with probability ``thin_keep``."""
+
+    kinds: tuple[str, ...] = ()
+    thin_keep: float = THIN_KEEP
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.kinds) - set(DERIVED_KINDS))
+        if unknown:
+            raise ValueError(f"derived copies are among {list(DERIVED_KINDS)}, not {unknown}")
+        if not 0 < self.thin_keep < 1:
+            raise ValueError(f"the thinned copy's share must be in (0, 1), got {self.thin_keep}")
+
+    def table(self, df: pd.DataFrame, kind: str) -> pd.DataFrame:
+        """The copy of ``kind`` of a canonical table (recordings not renamed)."""
+        if kind == "mirror":
+            return mirror_table(df)
+        if kind == "smooth":
+            return smooth_table(df)
+        return thin_table(df, self.thin_keep)
 
 
 def write_samples(
@@ -141,21 +173,23 @@ def write_samples(
     stride: int = 5,
     drop_frames: int | None = None,
     progress: Callable[[int], object] | None = None,
-    mirror: bool = False,
+    derive: Derive | None = None,
 ) -> dict[str, Any]:
     """Write shards under ``out_dir/<split>/`` and ``out_dir/manifest.json``; return it.
 
-    mirror: also sample a mirrored copy (:func:`citf_core.data.mirror.mirror_table`) of
-    every recording, with only its training tracks as targets, into the training split.
+    derive: also sample these derived copies of every recording, with only its training
+    tracks as targets, into the training split.
     """
+    derive = derive or Derive()
     writers = {s: ShardWriter(out_dir, s) for s in SPLITS}
     counts = _Counts()
     for name, df in recordings:
         counts.recordings.append(name)
         recs = [grid_recording_of_table(name, df, sampler.dt_s)]
-        if mirror and (mirrored := _mirrored_training_copy(name, df, sampler.dt_s, rule)):
-            counts.mirrored_recordings.append(mirrored.name)
-            recs.append(mirrored)
+        for kind in derive.kinds:
+            if copy := _derived_training_copy(name, df, sampler.dt_s, rule, derive, kind):
+                counts.derived_recordings[kind].append(copy.name)
+                recs.append(copy)
         for rec in recs:
             for samples in make_samples(rec, sampler, features, stride=stride):
                 _route(samples, rule, writers, counts, drop_frames, sampler.dt_s)
@@ -163,21 +197,22 @@ def write_samples(
             progress(1)
     for w in writers.values():
         w.flush()
-    manifest = _manifest(sampler, features, rule, stride, drop_frames, counts, mirror)
+    manifest = _manifest(sampler, features, rule, stride, drop_frames, counts, derive)
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
 
 
-def _mirrored_training_copy(
-    name: str, df: pd.DataFrame, dt_s: float, rule: SplitRule
+def _derived_training_copy(
+    name: str, df: pd.DataFrame, dt_s: float, rule: SplitRule, derive: Derive, kind: str
 ) -> GridRecording | None:
-    """The mirrored recording on the grid, targets limited to the tracks split to train
-    (None when there are none), so no mirrored window can reach val or test."""
-    ids = np.unique(df["vehicle_id"].to_numpy(np.int64))
+    """The copy of ``kind`` on the grid, targets limited to the tracks split to train
+    (None when there are none), so no derived window can reach val or test."""
+    table = derive.table(df, kind)
+    ids = np.unique(table["vehicle_id"].to_numpy(np.int64))
     train = np.array([v for v in ids if rule.split(name, int(v)) == "train"], dtype=np.int64)
     if not train.size:
         return None
-    rec = grid_recording_of_table(mirrored_name(name), mirror_table(df), dt_s)
+    rec = grid_recording_of_table(derived_name(name, kind), table, dt_s)
     if rec.target_ids is not None:  # a car-following pair: its follower only
         train = np.intersect1d(train, rec.target_ids)
     return replace(rec, target_ids=train)
@@ -199,10 +234,10 @@ def _route(
         )
     arrays = sample_arrays(samples)
     splits = np.array([rule.split(samples.recording, int(v)) for v in samples.vehicle_id])
-    mirrored = is_mirrored(samples.recording)
-    if mirrored:  # the targets are training tracks already; this keeps it so
+    kind = derived_kind(samples.recording)
+    if kind:  # the targets are training tracks already; this keeps it so
         splits[splits != "train"] = ""
-    if rule.fraction < 1:  # a mirrored window is kept where its original is
+    if rule.fraction < 1:  # a derived window is kept where its original is
         keys = [
             f"{original_name(samples.recording)}/{v}/{t:.3f}"
             for v, t in zip(samples.vehicle_id, samples.t_s, strict=True)
@@ -213,7 +248,7 @@ def _route(
         sel = splits == split
         if sel.any():
             writers[split].add(targets_only(arrays, sel))
-            counts.add(split, samples.lateral[sel], samples.longitudinal[sel], mirrored)
+            counts.add(split, samples.lateral[sel], samples.longitudinal[sel], kind)
 
 
 def _manifest(
@@ -223,7 +258,7 @@ def _manifest(
     stride: int,
     drop_frames: int | None,
     counts: _Counts,
-    mirror: bool,
+    derive: Derive,
 ) -> dict[str, Any]:
     return {
         "samples_schema_version": SAMPLES_SCHEMA_VERSION,
@@ -235,11 +270,15 @@ def _manifest(
         "split": rule.__dict__
         | {"val_groups": list(rule.val_groups), "test_groups": list(rule.test_groups)},
         "recordings": counts.recordings,
-        # the mirrored copies' windows are counted in "train" too
-        "mirror": {
-            "enabled": mirror,
-            "recordings": counts.mirrored_recordings,
-            "train_samples": counts.mirrored_samples,
+        # the derived copies' windows are counted in "train" too
+        "derived": {
+            kind: {
+                "enabled": kind in derive.kinds,
+                "recordings": counts.derived_recordings[kind],
+                "train_samples": counts.derived_samples[kind],
+            }
+            | ({"keep": derive.thin_keep} if kind == "thin" else {})
+            for kind in DERIVED_KINDS
         },
         "counts": counts.samples,
         "lateral": {

@@ -39,12 +39,12 @@ def test_convert_and_sample_with_mirror(tmp_path: Path, capsys: pytest.CaptureFi
             "--no-progress"]  # fmt: skip
     assert main(args) == 0
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["mirror"]["enabled"] is True
-    assert manifest["mirror"]["recordings"] == ["I80CF-47-39_p39~mirror"]  # train only
+    assert manifest["derived"]["mirror"]["enabled"] is True
+    assert manifest["derived"]["mirror"]["recordings"] == ["I80CF-47-39_p39~mirror"]  # train only
     train, test = load_split(out, "train"), load_split(out, "test")
-    assert manifest["mirror"]["train_samples"] == len(train) // 2 == len(test)
+    assert manifest["derived"]["mirror"]["train_samples"] == len(train) // 2 == len(test)
     assert set(test.recording) == {"I80CF-60-55_p55"}
-    assert "of train mirrored" in capsys.readouterr().out
+    assert "of train mirror copies" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("case", ["missing column", "no rows", "empty file"])

@@ -50,6 +50,8 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--split-by", "scene"], "split must be 'track', 'recording' or 'none'"),
         (["--stride", "0"], "--stride must be at least 1"),
         (["--fraction", "1.5"], "fraction must be in"),
+        (["--thin", "1.0"], "--thin must be in (0, 1)"),
+        (["--thin", "0"], "--thin must be in (0, 1)"),
         (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
         # a typo: its scenes went to train, and val stayed empty without a word
         (

@@ -14,10 +14,11 @@ from citf_core.crossval.protocol import Stage
 from citf_core.features import FeatureConfig
 from citf_core.sampling import SamplerConfig
 from citf_core.sampling.pipeline import SplitRule, write_samples
+from citf_core.sampling.shards import load_split
 from tests.citf_core.sampling.test_pipeline import _table
 from tests.citf_core.training.conftest import TINY_CITF
 
-HIGHWAY = [f"hw-{n}_{k}" for n in (1, 2, 3, 4) for k in (1, 2)] + ["hw-1_1~mirror"]
+HIGHWAY = [f"hw-{n}_{k}" for n in (1, 2, 3, 4) for k in (1, 2)] + ["hw-1_1~mirror", "hw-2_1~smooth"]
 URBAN = [f"city-{n}" for n in (1, 2, 3)]
 
 
@@ -50,7 +51,7 @@ def test_physics_recipe_scores_every_recording_once(
 ) -> None:
     report = run_cv(_protocol(domains), Recipe("idm", "idm"), tmp_path / "idm")
     hw = report["domains"]["highway"]
-    assert hw["recordings"] == 8 and hw["groups"] == 4  # the mirrored copy is never scored
+    assert hw["recordings"] == 8 and hw["groups"] == 4  # the derived copies are never scored
     assert sum(f["windows"] for f in hw["per_fold"]) == hw["windows"]
     assert report["fold_groups"]["highway"] == {"0": ["1", "2"], "1": ["3"], "2": ["4"]}
     assert report["domains"]["urban"]["recordings"] == 3
@@ -96,21 +97,52 @@ def test_bad_protocols_are_refused_before_anything_is_written(
     assert not out.exists()
 
 
-def test_mirrored_copies_are_trained_on_only_when_the_recipe_asks(
+def test_derived_copies_are_trained_on_only_when_the_recipe_asks(
     domains: dict[str, Path], tmp_path: Path
 ) -> None:
     train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
     counts = {}
-    for mirror in (False, True):
-        recipe = Recipe("m", "citf", (Stage(("real",), train),), select="last", mirror=mirror)
-        out = tmp_path / str(mirror)
+    for derived in ((), ("mirror",), ("smooth",), ("mirror", "smooth")):
+        recipe = Recipe("m", "citf", (Stage(("real",), train),), select="last", derived=derived)
+        out = tmp_path / ("-".join(derived) or "none")
         report = run_cv(_protocol(domains), recipe, out, folds=[1])
         summary = json.loads((fold_dir(out, 1) / "stage-0" / "summary.json").read_text())
-        counts[mirror] = summary["train_samples"]
+        counts[derived] = summary["train_samples"]
         assert report["domains"]["highway"]["recordings"] == 2  # hw-3_1, hw-3_2
-    # training folds 0 and 2: hw groups 1, 2, 4 and city 1, 3 = 8 recordings of equal
-    # windows, plus hw-1_1~mirror with the recipe's mirror on
-    assert counts[True] * 8 == counts[False] * 9
+    # training folds 0 and 2 (hw groups 1, 2, 4 and city 1, 3), plus hw-1_1~mirror and
+    # hw-2_1~smooth as the recipe asks
+    names = load_split(domains["highway"], "train").recording.tolist()
+    mirror, smooth = names.count("hw-1_1~mirror"), names.count("hw-2_1~smooth")
+    assert mirror and smooth
+    assert counts[("mirror",)] == counts[()] + mirror
+    assert counts[("smooth",)] == counts[()] + smooth
+    assert counts[("mirror", "smooth")] == counts[()] + mirror + smooth
+    thin = Recipe("m", "citf", (Stage(("real",), train),), select="last", derived=("thin",))
+    with pytest.raises(ValueError, match=r"derived copies \['thin'\].*--thin"):
+        run_cv(_protocol(domains), thin, tmp_path / "thin")
+
+
+def test_a_recipe_file_names_its_derived_copies(tmp_path: Path) -> None:
+    stages = [{"data": ["real"], "train": {"epochs": 1}}]
+    path = tmp_path / "r.json"
+    for body, derived in (
+        ({"mirror": True}, ("mirror",)),
+        ({"derived": ["smooth", "thin"]}, ("smooth", "thin")),
+        ({"mirror": True, "derived": ["thin"]}, ("thin", "mirror")),
+        ({}, ()),
+    ):
+        path.write_text(json.dumps({"model": "citf", "stages": stages, **body}))
+        recipe = Recipe.from_spec(str(path))
+        assert recipe.derived == derived and recipe.to_dict()["derived"] == list(derived)
+    for body, match in (
+        ({"derived": ["blur"]}, "distinct kinds"),
+        ({"derived": ["thin", "thin"]}, "distinct kinds"),
+        ({"derived": "thin"}, "list of names"),
+        ({"mirror": "yes"}, "true or false"),
+    ):
+        path.write_text(json.dumps({"model": "citf", "stages": stages, **body}))
+        with pytest.raises(ValueError, match=match):
+            Recipe.from_spec(str(path))
 
 
 def test_a_model_trained_elsewhere_is_scored_as_it_is(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from citf_core.data.mirror import is_mirrored, mirror_table, mirrored_name, original_name
+from citf_core.data.mirror import mirror_table
 from citf_core.data.table import COLUMNS, validate_track_table
 
 
@@ -34,7 +34,7 @@ def test_lateral_components_flip_and_longitudinal_ones_stay() -> None:
         assert m[col].tolist() == df[col].tolist()
     # -pi is outside (-pi, pi]: a vehicle heading -x keeps heading pi
     np.testing.assert_allclose(m["heading"], [0.0] * 6 + [np.pi] * 6 + [0.0] * 3, atol=1e-12)
-    assert (m["recording"] == "r~mirror").all()
+    assert (m["recording"] == "r").all()  # the sampler names the copy
 
 
 def test_lanes_are_reversed_per_direction_of_travel() -> None:
@@ -43,10 +43,3 @@ def test_lanes_are_reversed_per_direction_of_travel() -> None:
     # +x road has lanes 1..3: 1 -> 3, 3 -> 1; the -x road has 1..2: 1 -> 2, 2 -> 1
     assert lanes.iloc[:4].tolist() == [3, 1, 2, 1]
     assert pd.isna(lanes.iloc[4])
-
-
-def test_names() -> None:
-    name = mirrored_name("US101-3_1@250m")
-    assert name == "US101-3_1@250m~mirror" and is_mirrored(name)
-    assert original_name(name) == "US101-3_1@250m" and original_name("a") == "a"
-    assert not is_mirrored("a")

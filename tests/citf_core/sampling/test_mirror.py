@@ -8,14 +8,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from citf_core.data.derived import derived_name
 from citf_core.data.kinematics import fill_derived_kinematics
-from citf_core.data.mirror import mirror_table, mirrored_name
+from citf_core.data.mirror import mirror_table
 from citf_core.data.table import COLUMNS
 from citf_core.features import FeatureConfig
 from citf_core.sampling import SamplerConfig, make_samples
 from citf_core.sampling.maker import SampleSet
 from citf_core.sampling.maneuvers import ACCELERATE, BRAKE, KEEP, LEFT, RIGHT
-from citf_core.sampling.pipeline import SplitRule, write_samples
+from citf_core.sampling.pipeline import Derive, SplitRule, write_samples
 from citf_core.sampling.recording import grid_recording_of_table
 from citf_core.sampling.shards import SampleTensors, load_split
 
@@ -67,7 +68,7 @@ def _samples(name: str, df: pd.DataFrame) -> SampleSet:
 def test_mirrored_windows_are_the_mirror_of_the_original() -> None:
     df = _scene()
     orig = _samples("scene", df)
-    mirr = _samples(mirrored_name("scene"), mirror_table(df))
+    mirr = _samples(derived_name("scene", "mirror"), mirror_table(df))
     assert {LEFT, RIGHT} <= set(orig.lateral) and {BRAKE, ACCELERATE} <= set(orig.longitudinal)
     # same targets at the same times, same neighbours in the same slots
     np.testing.assert_array_equal(mirr.vehicle_id, orig.vehicle_id)
@@ -95,7 +96,15 @@ def test_mirrored_windows_are_the_mirror_of_the_original() -> None:
 
 def _write(tmp_path: Path, rule: SplitRule, mirror: bool = True) -> dict:
     recs = [(f"rec-{n}", _scene(f"rec-{n}")) for n in (1, 2, 3)]
-    return write_samples(recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, 5, mirror=mirror)
+    return write_samples(
+        recs,
+        tmp_path,
+        SamplerConfig(),
+        FeatureConfig(),
+        rule,
+        5,
+        derive=Derive(("mirror",) if mirror else ()),
+    )
 
 
 def _keys(split: SampleTensors) -> set[tuple[str, int, float]]:
@@ -115,19 +124,19 @@ def _keys(split: SampleTensors) -> set[tuple[str, int, float]]:
 )
 def test_mirrored_windows_go_to_train_only(tmp_path: Path, rule: SplitRule) -> None:
     manifest = _write(tmp_path, rule)
-    assert manifest["mirror"]["enabled"] is True
+    assert manifest["derived"]["mirror"]["enabled"] is True
     train = _keys(load_split(tmp_path, "train"))
     mirrored = {k for k in train if k[0].endswith("~mirror")}
-    assert mirrored and len(mirrored) == manifest["mirror"]["train_samples"]
+    assert mirrored and len(mirrored) == manifest["derived"]["mirror"]["train_samples"]
     # every mirrored window is the twin of a training window of the original track
     assert {(r.removesuffix("~mirror"), v, t) for r, v, t in mirrored} == train - mirrored
     for split in ("val", "test"):
         keys = _keys(load_split(tmp_path, split)) if manifest["counts"][split] else set()
         assert not any(r.endswith("~mirror") for r, _, _ in keys)
     if rule.by == "recording":
-        assert manifest["mirror"]["recordings"] == ["rec-1~mirror"]
+        assert manifest["derived"]["mirror"]["recordings"] == ["rec-1~mirror"]
 
 
 def test_without_mirror_the_manifest_says_so(tmp_path: Path) -> None:
     manifest = _write(tmp_path, SplitRule(), mirror=False)
-    assert manifest["mirror"] == {"enabled": False, "recordings": [], "train_samples": 0}
+    assert manifest["derived"]["mirror"] == {"enabled": False, "recordings": [], "train_samples": 0}

@@ -12,7 +12,7 @@ import pytest
 from citf_core.data.table import COLUMNS
 from citf_core.features import FeatureConfig
 from citf_core.sampling import SamplerConfig
-from citf_core.sampling.pipeline import SplitRule, write_samples
+from citf_core.sampling.pipeline import Derive, SplitRule, write_samples
 from citf_core.sampling.shards import load_split, split_of
 
 
@@ -132,7 +132,7 @@ def test_split_none_puts_every_window_and_every_mirror_in_train(tmp_path: Path) 
     recs = [(f"US101-{n}_1", _table(f"US101-{n}_1", n=3)) for n in (1, 2)]
     rule = SplitRule(by="none", group_regex=r"US101-(\d+)_")
     manifest = write_samples(
-        recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, stride=5, mirror=True
+        recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, stride=5, derive=Derive(("mirror",))
     )
     assert manifest["counts"]["val"] == manifest["counts"]["test"] == 0
     train = load_split(tmp_path, "train")
@@ -140,3 +140,33 @@ def test_split_none_puts_every_window_and_every_mirror_in_train(tmp_path: Path) 
     assert names == {"US101-1_1", "US101-2_1", "US101-1_1~mirror", "US101-2_1~mirror"}
     with pytest.raises(ValueError, match="no val/test groups"):
         SplitRule(by="none", test_groups=("1",))
+
+
+def test_smoothed_and_thinned_copies_are_training_windows_of_training_tracks(
+    tmp_path: Path,
+) -> None:
+    recs = [(f"rec-{n}", _table(f"rec-{n}", n=12)) for n in (1, 2)]
+    rule = SplitRule(by="recording", group_regex=r"rec-(\d)", test_groups=("2",))
+    derive = Derive(("smooth", "thin"), thin_keep=0.5)
+    manifest = write_samples(
+        recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, stride=5, derive=derive
+    )
+    train, test = load_split(tmp_path, "train"), load_split(tmp_path, "test")
+    assert set(test.recording.tolist()) == {"rec-2"}  # no copy is ever scored
+    names = train.recording.tolist()
+    assert set(names) == {"rec-1", "rec-1~smooth", "rec-1~thin"}
+    ids = train.tensors["vehicle_id"].numpy()
+    original = set(ids[[n == "rec-1" for n in names]].tolist())
+    smoothed = ids[[n == "rec-1~smooth" for n in names]]
+    thinned = set(ids[[n == "rec-1~thin" for n in names]].tolist())
+    assert sorted(smoothed.tolist()) == sorted(ids[[n == "rec-1" for n in names]].tolist())
+    assert thinned and thinned < original  # some tracks, not all of them
+    derived = manifest["derived"]
+    assert derived["smooth"]["train_samples"] == len(smoothed)
+    assert derived["thin"] | {"recordings": None} == {
+        "enabled": True, "recordings": None, "train_samples": names.count("rec-1~thin"),
+        "keep": 0.5}  # fmt: skip
+    assert derived["mirror"] == {"enabled": False, "recordings": [], "train_samples": 0}
+    assert manifest["counts"]["train"] == len(names)
+    with pytest.raises(ValueError, match="among"):
+        Derive(("blur",))
