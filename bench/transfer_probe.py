@@ -4,7 +4,8 @@ fewer vehicles (what a vehicle's own sensors see of a dense scene) or smoothed t
 
     .venv/bin/python bench/transfer_probe.py RUN_DIR [--domain highway|urban]
                      [--variant none|thin|smooth] [--keep 0.25] [--stride 5]
-                     [--protocol configs/cv/protocol.json]
+                     [--protocol configs/cv/protocol.json] [--folds 1,3]
+                     [--point top|true|mean]
 
 RUN_DIR is a ``citf cv`` run of the protocol with all its folds: each window is scored by
 the fold model that never saw its recording group, with the statistics and the paired
@@ -14,6 +15,11 @@ a recording with probability ``--keep``, ``smooth`` refits every track of at lea
 Features are recomputed on the altered scenes by ``citf data samples``. Prints the points
 and the recipe's RMSE at 1-5 s and ADE over CV's, with intervals. Needs ``make cv-data``
 (the domain's canonical table ``data/NAME.parquet``, NAME its samples folder's name).
+
+``--point`` says which point of each prediction is scored: ``top`` the most probable mode
+(the protocol's), ``true`` the mode of the maneuver that happened (what a perfect maneuver
+classifier would score with the same trajectories), ``mean`` the mixture's mean; ``--folds``
+scores the windows of those folds only (a screening run's).
 """
 
 from __future__ import annotations
@@ -21,23 +27,29 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pandas as pd
 import torch
+from torch import Tensor
 
+from citf_core.batch import Batch
 from citf_core.crossval.data import subset
 from citf_core.crossval.protocol import Domain, Protocol
 from citf_core.crossval.report import by_group
 from citf_core.data.augment import smooth_table, thin_table
-from citf_core.evaluation.accumulate import batch_target_stats
+from citf_core.evaluation.accumulate import target_stats
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import assign_folds, recording_group
 from citf_core.evaluation.run import load_any_model
-from citf_core.model.inputs import wants_scene
+from citf_core.model.inputs import predict, wants_scene
+from citf_core.model.prediction import Prediction
 from citf_core.reporting.cv_tables import interval_text
 from citf_core.sampling.shards import SampleTensors, load_split
+from citf_core.scene import SceneBatch
 
 BATCH = 512
 
@@ -63,12 +75,39 @@ def samples(domain: Domain, variant: str, keep: float, stride: int) -> Path:
     return out
 
 
-def window_stats(spec: str, windows: SampleTensors) -> np.ndarray:
+def labels(batch: Batch | SceneBatch) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """A labelled batch's future_xy_m, future_mask, lateral, longitudinal."""
+    got = (batch.future_xy_m, batch.future_mask, batch.lateral, batch.longitudinal)
+    if any(t is None for t in got):
+        raise ValueError("the probe's windows carry their futures and labels")
+    return cast(tuple[Tensor, Tensor, Tensor, Tensor], got)
+
+
+def scored_point(pred: Prediction, lateral: Tensor, longitudinal: Tensor, point: str) -> Prediction:
+    """``pred`` with the point to score as its most probable mode (see ``--point``)."""
+    if point == "top":
+        return pred
+    rows = torch.arange(pred.mu_m.shape[0])
+    if point == "true":
+        chosen = 3 * lateral + longitudinal
+        return replace(pred, mode_prob=torch.nn.functional.one_hot(chosen, 9).to(pred.mu_m))
+    mu = pred.mu_m.clone()
+    mu[rows, pred.mode_prob.argmax(1)] = (pred.mode_prob[:, :, None, None] * pred.mu_m).sum(1)
+    return replace(pred, mu_m=mu)
+
+
+def window_stats(spec: str, windows: SampleTensors, point: str = "top") -> np.ndarray:
     """Per-window statistics (W, S) of a model or physics baseline, as ``citf cv`` keeps."""
-    model = load_any_model(spec).module
+    model = load_any_model(spec).module.eval()
     scene = wants_scene(model)
-    batches = (windows.batch_for(slice(i, i + BATCH), scene) for i in range(0, len(windows), BATCH))
-    return batch_target_stats(model, batches)
+    rows = []
+    for i in range(0, len(windows), BATCH):
+        b = windows.batch_for(slice(i, i + BATCH), scene)
+        future_xy_m, future_mask, lateral, longitudinal = labels(b)
+        with torch.no_grad():
+            pred = scored_point(predict(model, b), lateral, longitudinal, point)
+        rows.append(target_stats(pred, future_xy_m, future_mask, lateral, longitudinal))
+    return np.concatenate(rows)
 
 
 def main() -> None:
@@ -81,6 +120,8 @@ def main() -> None:
     p.add_argument("--keep", type=float, default=0.25)
     p.add_argument("--stride", type=int, default=5)
     p.add_argument("--protocol", type=Path, default=Path("configs/cv/protocol.json"))
+    p.add_argument("--folds", default=None, help="comma-separated folds (default: all)")
+    p.add_argument("--point", choices=["top", "true", "mean"], default="top")
     args = p.parse_args()
     torch.set_num_threads(1)
     protocol = Protocol.from_file(args.protocol)
@@ -91,11 +132,12 @@ def main() -> None:
     fold_of = assign_folds(set(group), protocol.folds)
     fold = np.array([fold_of[g] for g in group])
     model_stats, cv_stats, scored = [], [], []
-    for f in range(protocol.folds):
+    folds = range(protocol.folds) if args.folds is None else map(int, args.folds.split(","))
+    for f in folds:
         rows = np.flatnonzero(fold == f)
         windows = subset(split, rows)
         last_stage = sorted((args.run / f"fold-{f}").glob("stage-*"))[-1]
-        model_stats.append(window_stats(str(last_stage / "best.pt"), windows))
+        model_stats.append(window_stats(str(last_stage / "best.pt"), windows, args.point))
         cv_stats.append(window_stats("cv", windows))
         scored.append(names[rows])
     recordings = np.concatenate(scored)
@@ -105,7 +147,7 @@ def main() -> None:
     report = bootstrap_report(model, counts, protocol.level, reference=cv)
     ratio, points = report["ratio_to_reference"], report["points_at_horizon"]
     shown = " / ".join(f"{points[h]:,}" for h in points)
-    print(f"{args.run} on {args.domain} ({args.variant}): {len(names)} windows, "
+    print(f"{args.run} on {args.domain} ({args.variant}, {args.point}): {len(recordings)} windows, "
           f"{len(groups)} groups, points {shown}")  # fmt: skip
     rmse = " / ".join(interval_text(ratio["rmse_m"][h], 3) for h in sorted(ratio["rmse_m"]))
     print(f"  over CV: RMSE 1-5 s {rmse}, ADE {interval_text(ratio['ade_m'], 3)}")
