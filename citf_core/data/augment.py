@@ -14,6 +14,8 @@ import numpy as np
 import pandas as pd
 from scipy.signal import savgol_filter
 
+from citf_core.data.table import SORT_KEYS
+
 SMOOTH_WINDOW_S = 2.0  # Savitzky-Golay window: about what a tracker's filter averages over
 MOVING_MPS = 1.0  # below this speed the fitted velocity's direction is noise: heading stays
 
@@ -22,7 +24,7 @@ def smooth_table(df: pd.DataFrame, window_s: float = SMOOTH_WINDOW_S) -> pd.Data
     """Every track spanning at least ``window_s`` refitted by a quadratic Savitzky-Golay
     filter over ``window_s``; v and a are the fit's derivatives, heading the direction of
     the fitted velocity where the vehicle moves. Shorter tracks are kept as they are."""
-    out = df.sort_values(["recording", "vehicle_id", "t"], kind="stable").reset_index(drop=True)
+    out = df.sort_values(SORT_KEYS, kind="stable").reset_index(drop=True)
     t = out["t"].to_numpy(np.float64)
     columns = {c: out[c].to_numpy(np.float64).copy() for c in ("x", "y", "heading")}
     fitted = {c: np.zeros(len(out)) for c in ("vx", "vy", "ax", "ay")}
