@@ -37,28 +37,29 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (about 2.5 h after make cv-data on the 2-core CPU machine: the
-# five folds, whose held-out metrics the manifest records, then the final run): the recipe
-# that the cross-validation chose (configs/cv/citf-scene-real-mirror-8ep.json: the
-# scene-centric CITF on both domains' real scenes with their mirrored copies, 8 epochs;
-# docs/default-model.md), trained on every fold, its last checkpoint exported with the
-# recipe's held-out metrics (the final run has no held-out data of its own). Finished folds
-# are not trained again.
+# The shipped default model (about 1.5 h after make cv-aug-data on the 2-core CPU machine:
+# the five folds, whose held-out metrics the manifest records, then the final run): the
+# recipe that the cross-validation chose (configs/cv/citf-scene-real-aug-8ep.json: the
+# scene-centric CITF on both domains' real scenes with their mirrored, smoothed and thinned
+# copies, 8 epochs; docs/default-model.md), trained on every fold, its last checkpoint
+# exported with the recipe's held-out metrics (the final run has no held-out data of its
+# own). Finished folds are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/citf-scene-real-mirror-8ep.json
-DEFAULT_RUN := $(RUNS)/cv/citf-scene-real-mirror-8ep
+DEFAULT_RECIPE := configs/cv/citf-scene-real-aug-8ep.json
+DEFAULT_RUN := $(RUNS)/cv/citf-scene-real-aug-8ep
+DEFAULT_PROTOCOL := configs/cv/protocol-aug.json
 
 .PHONY: default-model train-default us101-split-data
-default-model: cv-data
+default-model: cv-aug-data
 	$(MAKE) train-default
 
-# The training part of default-model alone, on data that cv-data made.
+# The training part of default-model alone, on data that cv-aug-data made.
 train-default: setup
-	$(BIN)/citf cv --protocol configs/cv/protocol.json --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --jobs 2
-	$(BIN)/citf cv --protocol configs/cv/protocol.json --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
 		--cv-report $(DEFAULT_RUN)/cv.json
@@ -105,14 +106,19 @@ ablations: us101-split-data
 # beside it; the shipped model is the default recipe trained on every fold, so its
 # held-out numbers are that recipe's), then the pages.
 .PHONY: results
-results: cv-baselines cv-scene cv-sim-data
+results: cv-baselines cv-scene cv-sim-data cv-aug-data
 	$(CV) --recipe configs/cv/citf-scene-real-mirror.json --out $(RUNS)/cv/citf-scene-real-mirror \
 		--jobs 2
 	$(CV) --recipe configs/cv/citf-scene-sim-mirror.json --out $(RUNS)/cv/citf-scene-sim-mirror \
 		--jobs 2
-	$(CV) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) --jobs 2
+	$(CV) --recipe configs/cv/citf-scene-real-mirror-8ep.json \
+		--out $(RUNS)/cv/citf-scene-real-mirror-8ep --jobs 2
 	$(CV) --recipe configs/cv/citf-scene-real-mirror-14ep.json \
 		--out $(RUNS)/cv/citf-scene-real-mirror-14ep --jobs 2
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) \
+		--jobs 2
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/lstm-real-aug-8ep.json \
+		--out $(RUNS)/cv/lstm-real-aug-8ep --run-folds 1,3 --jobs 2
 	$(BIN)/citf report --spec docs/results.spec.json
 	$(BIN)/citf report --spec docs/default-model.spec.json --out docs/default-model.md \
 		--figures docs/figures/default-model
