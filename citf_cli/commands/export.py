@@ -87,7 +87,8 @@ def _untrained(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
 
 def _cross_validated(path: Path) -> dict[str, Any]:
     """The held-out part of a cv.json: per domain the metrics with intervals, the ratios
-    to constant velocity and the points per horizon, and the recipe they judge."""
+    to constant velocity and the points per horizon, and the recipe they judge (its name,
+    and all of it: model, derived copies, stages) with the protocol's folds."""
     import json
 
     try:
@@ -97,11 +98,12 @@ def _cross_validated(path: Path) -> dict[str, Any]:
             for name, d in report["domains"].items()
         }
         recipe = report["recipe"]["name"]
+        judged = {"recipe_spec": report["recipe"], "folds": report["protocol"]["folds"]}
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise CliError(f"--cv-report {path}: not a citf cv report ({one_line(exc)})") from exc
     if not report.get("complete"):
         raise CliError(f"--cv-report {path}: covers only some folds; give a complete run")
-    return {"cross_validated": {"recipe": recipe, "domains": domains}}
+    return {"cross_validated": {"recipe": recipe, **judged, "domains": domains}}
 
 
 def _refresh(args: argparse.Namespace) -> int:

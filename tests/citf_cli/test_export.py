@@ -79,7 +79,13 @@ def _cv_report(path: Path, complete: bool = True) -> Path:
         "windows": 12,
         "per_fold": [],
     }
-    report = {"recipe": {"name": "r"}, "complete": complete, "domains": {"urban": domain}}
+    recipe = {"name": "r", "model": "citf-scene", "derived": ["mirror", "smooth"], "stages": []}
+    report = {
+        "recipe": recipe,
+        "protocol": {"folds": 5},
+        "complete": complete,
+        "domains": {"urban": domain},
+    }
     path.write_text(json.dumps(report))
     return path
 
@@ -91,6 +97,7 @@ def test_a_cross_validated_report_replaces_the_checkpoints_metrics(tmp_path: Pat
     assert main(["export", str(ckpt), "--out", str(out), "--cv-report", str(report)]) == 0
     metrics = load_exported(out).manifest["metrics"]["cross_validated"]
     assert metrics["recipe"] == "r" and metrics["domains"]["urban"]["windows"] == 12
+    assert metrics["recipe_spec"]["derived"] == ["mirror", "smooth"] and metrics["folds"] == 5
     assert "per_fold" not in metrics["domains"]["urban"]
 
 
