@@ -27,8 +27,7 @@ def smooth_table(df: pd.DataFrame, window_s: float = SMOOTH_WINDOW_S) -> pd.Data
     out = df.sort_values(SORT_KEYS, kind="stable").reset_index(drop=True)
     t = out["t"].to_numpy(np.float64)
     columns = {c: out[c].to_numpy(np.float64).copy() for c in ("x", "y", "heading")}
-    fitted = {c: np.zeros(len(out)) for c in ("vx", "vy", "ax", "ay")}
-    fitted.update({c: out[c].to_numpy(np.float64).copy() for c in fitted})
+    fitted = {c: out[c].to_numpy(np.float64).copy() for c in ("vx", "vy", "ax", "ay")}
     for rows in out.groupby(["recording", "vehicle_id"], sort=False).indices.values():
         if len(rows) < 3:
             continue
