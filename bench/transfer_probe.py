@@ -7,8 +7,9 @@ fewer vehicles (what a vehicle's own sensors see of a dense scene) or smoothed t
                      [--protocol configs/cv/protocol.json] [--folds 1,3]
                      [--point top|true|mean]
 
-RUN_DIR is a ``citf cv`` run of the protocol with all its folds: each window is scored by
-the fold model that never saw its recording group, with the statistics and the paired
+RUN_DIR is a ``citf cv`` run of the protocol (all its folds, or those of ``--folds``):
+each window is scored by the fold model that never saw its recording group, with the
+statistics and the paired
 bootstrap over recording groups of ``citf cv --compare``. ``thin`` keeps each vehicle of
 a recording with probability ``--keep``, ``smooth`` refits every track of at least 2 s
 (the same copies as ``citf data samples --thin/--smooth``, ``citf_core.data.augment``).
