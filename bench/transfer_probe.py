@@ -47,7 +47,7 @@ from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
 from citf_core.evaluation.folds import assign_folds, recording_group
 from citf_core.evaluation.run import load_any_model
 from citf_core.model.inputs import predict, wants_scene
-from citf_core.model.prediction import Prediction
+from citf_core.model.prediction import MODE_NAMES, Prediction
 from citf_core.reporting.cv_tables import interval_text
 from citf_core.sampling.shards import SampleTensors, load_split
 from citf_core.scene import SceneBatch
@@ -90,8 +90,11 @@ def scored_point(pred: Prediction, lateral: Tensor, longitudinal: Tensor, point:
         return pred
     rows = torch.arange(pred.mu_m.shape[0])
     if point == "true":
-        chosen = 3 * lateral + longitudinal
-        return replace(pred, mode_prob=torch.nn.functional.one_hot(chosen, 9).to(pred.mu_m))
+        if pred.n_modes != len(MODE_NAMES):
+            raise ValueError(f"--point true needs the {len(MODE_NAMES)} maneuver modes")
+        chosen = 3 * lateral + longitudinal  # the decoder's mode index
+        one_hot = torch.nn.functional.one_hot(chosen, pred.n_modes)
+        return replace(pred, mode_prob=one_hot.to(pred.mu_m))
     mu = pred.mu_m.clone()
     mu[rows, pred.mode_prob.argmax(1)] = (pred.mode_prob[:, :, None, None] * pred.mu_m).sum(1)
     return replace(pred, mu_m=mu)

@@ -161,7 +161,9 @@ class Derive:
             return mirror_table(df)
         if kind == "smooth":
             return smooth_table(df)
-        return thin_table(df, self.thin_keep)
+        if kind == "thin":
+            return thin_table(df, self.thin_keep)
+        raise ValueError(f"no table transform for derived copies of kind {kind!r}")
 
 
 def write_samples(
