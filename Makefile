@@ -37,7 +37,7 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (about 1.5 h after make cv-aug-data on the 2-core CPU machine:
+# The shipped default model (about 1.6 h after make cv-aug-data on the 2-core CPU machine:
 # the five folds, whose held-out metrics the manifest records, then the final run): the
 # recipe that the cross-validation chose (configs/cv/citf-scene-real-aug-8ep.json: the
 # scene-centric CITF on both domains' real scenes with their mirrored, smoothed and thinned
@@ -159,7 +159,7 @@ cv-data: setup
 
 # The same scenes with three derived copies of each beside it, for recipes that train on
 # them (configs/cv/protocol-aug.json): mirrored, smoothed as a tracker's filter would, and
-# thinned to a quarter of the vehicles as one vehicle's sensors would see them (~4 min).
+# thinned to a quarter of the vehicles as one vehicle's sensors would see them.
 .PHONY: cv-aug-data
 cv-aug-data: cv-data
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/cv-aug/us101 --stride 1 \
