@@ -26,7 +26,11 @@ def register(sub: Any) -> None:
         ),
     )
     p.add_argument("--protocol", type=Path, required=True, help="protocol JSON (domains, folds)")
-    p.add_argument("--recipe", help="recipe JSON, or cv / ca / idm")
+    p.add_argument(
+        "--recipe",
+        help="recipe JSON, cv / ca / idm, an exported model, or a cv run folder (its fold "
+        "models scored again, each on its own fold)",
+    )
     p.add_argument("--out", type=Path, help="run folder (cv.json is written there)")
     p.add_argument(
         "--compare",
@@ -55,6 +59,14 @@ def register(sub: Any) -> None:
         help="score the folds' finished checkpoints again (after metrics were added); "
         "stages marked done are not trained again",
     )
+    p.add_argument(
+        "--drop-frames",
+        type=int,
+        default=0,
+        metavar="K",
+        help="score on windows whose history lost frames t-8 ... t-(7+K), refilled "
+        "(the paper's missing-data sets: 3, 5 or 8), CV on the same windows",
+    )
     p.add_argument("--jobs", type=int, default=1, help="folds trained at once (processes)")
     p.add_argument("--threads", type=int, default=1, help="torch threads per fold process")
     p.set_defaults(handler=run)
@@ -74,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from citf_core.crossval import Protocol, Recipe, run_cv
     from citf_core.crossval.report import markdown_summary
     from citf_core.runtime import limit_blas_threads
+    from citf_core.sampling.missing import DROP_CHOICES
 
     if args.compare is not None:
         return _compare(args)
@@ -83,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--jobs and --threads must be at least 1, got {args.jobs}, {args.threads}")
     if not args.protocol.is_file():
         raise CliError(f"--protocol {args.protocol}: no such file")
+    if args.drop_frames and args.drop_frames not in DROP_CHOICES:
+        raise CliError(f"--drop-frames must be one of {DROP_CHOICES}, got {args.drop_frames}")
     folds = _fold_list(args.run_folds)
     if args.out.exists() and not args.out.is_dir():
         raise CliError(f"--out {args.out} is a file")
@@ -93,7 +108,14 @@ def run(args: argparse.Namespace) -> int:
         protocol = Protocol.from_file(args.protocol, folds=args.folds)
         recipe = Recipe.from_spec(args.recipe)
         report = run_cv(
-            protocol, recipe, args.out, folds, args.jobs, args.threads, rescore=args.rescore
+            protocol,
+            recipe,
+            args.out,
+            folds,
+            args.jobs,
+            args.threads,
+            rescore=args.rescore,
+            drop_frames=args.drop_frames,
         )
     except (ValueError, TypeError, KeyError) as exc:
         raise CliError(one_line(exc)) from exc

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,21 +32,37 @@ def read_manifests(folders: Iterable[Path]) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class DomainData:
-    """All windows of one domain. fold: (W,) the fold of each window's group;
-    derived: (W,) the kind of derived copy of each window's recording, "" for originals
-    (a derived copy is trained on with its group, never scored)."""
+    """All windows of one domain. fold: (W,) the fold of each window's group; group: (W,)
+    that group; derived: (W,) the kind of derived copy of each window's recording, "" for
+    originals (a derived copy is trained on with its group, never scored)."""
 
     name: str
     samples: SampleTensors
     fold: np.ndarray
+    group: np.ndarray
     derived: np.ndarray
     groups_of_fold: dict[int, list[str]]
 
-    def windows(self, folds: Iterable[int], derived: Iterable[str] = ()) -> np.ndarray:
+    def windows(
+        self, folds: Iterable[int], derived: Iterable[str] = (), share: float = 1.0, seed: int = 0
+    ) -> np.ndarray:
         """Indices of the original windows in ``folds`` and of their copies of the kinds
-        ``derived``."""
-        chosen = np.isin(self.fold, list(folds)) & np.isin(self.derived, ["", *derived])
+        ``derived``; with ``share`` < 1 only those of :func:`share_of_groups` of the
+        folds' groups."""
+        folds = list(folds)
+        chosen = np.isin(self.fold, folds) & np.isin(self.derived, ["", *derived])
+        if share < 1:
+            groups = sorted(g for f in folds for g in self.groups_of_fold[f])
+            chosen &= np.isin(self.group, share_of_groups(groups, share, seed))
         return np.flatnonzero(chosen)
+
+
+def share_of_groups(groups: list[str], share: float, seed: int) -> list[str]:
+    """ceil(share * n) of the n ``groups``, drawn without replacement by ``seed``: whole
+    recording groups, since windows of one group share most of their data."""
+    count = min(len(groups), max(1, math.ceil(share * len(groups) - 1e-9)))
+    pick = np.random.default_rng(seed).choice(len(groups), size=count, replace=False)
+    return sorted(groups[i] for i in pick)
 
 
 def load_domain(domain: Domain, k: int) -> DomainData:
@@ -75,7 +92,8 @@ def load_domain(domain: Domain, k: int) -> DomainData:
     fold = np.array([fold_of_recording[str(r)] for r in samples.recording], dtype=np.int64)
     kind_of = {str(r): derived_kind(str(r)) for r in names}
     derived = np.array([kind_of[str(r)] for r in samples.recording])
+    group_of_window = np.array([group[str(r)] for r in samples.recording])
     groups_of_fold: dict[int, list[str]] = {i: [] for i in range(k)}
     for g, i in fold_of.items():
         groups_of_fold[i].append(g)
-    return DomainData(domain.name, samples, fold, derived, groups_of_fold)
+    return DomainData(domain.name, samples, fold, group_of_window, derived, groups_of_fold)

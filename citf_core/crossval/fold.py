@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,13 +18,15 @@ from typing import Any
 import numpy as np
 import torch
 
+from citf_core.batch import Batch
 from citf_core.crossval.data import DomainData, subset
-from citf_core.crossval.protocol import REAL, Protocol, Recipe, Stage
+from citf_core.crossval.protocol import REAL, RUN_RECIPE_FILE, Protocol, Recipe, Stage
 from citf_core.evaluation.accumulate import STAT_COLUMNS, batch_target_stats
 from citf_core.io import atomic_path
 from citf_core.model.inputs import wants_scene
 from citf_core.model.registry import SCENE_KINDS, build_model
 from citf_core.sampling.shards import SampleTensors, load_all_splits
+from citf_core.scene import SceneBatch
 from citf_core.training.config import TrainConfig
 from citf_core.training.run import concat, fit_samples
 
@@ -44,17 +47,21 @@ def training_folds(k: int, fold: int, select: str) -> tuple[list[int], int | Non
 
 
 def _stage_data(
+    recipe: Recipe,
     stage: Stage,
     domains: list[DomainData],
     train_folds: list[int],
     extra: dict[str, Any],
-    derived: tuple[str, ...],
-    windows: bool,
+    seed: int,
 ) -> SampleTensors:
+    windows = recipe.model not in SCENE_KINDS
     parts = []
     for entry in stage.data:
         if entry == REAL:
-            parts += [subset(d.samples, d.windows(train_folds, derived)) for d in domains]
+            parts += [
+                subset(d.samples, d.windows(train_folds, recipe.derived, recipe.train_share, seed))
+                for d in domains
+            ]
         else:
             if entry not in extra:
                 # a scene model reads no windows: a tenth of the memory for big sets
@@ -93,9 +100,8 @@ def _train_stage(
     extra: dict[str, Any],
 ) -> None:
     """Train one stage into ``stage_dir`` (resuming its state.pt) and mark it done."""
-    windows = recipe.model not in SCENE_KINDS
-    train = _stage_data(stage, domains, plan.train_folds, extra, recipe.derived, windows)
     cfg, model_config = TrainConfig.from_dict({"model": recipe.model, **stage.train})
+    train = _stage_data(recipe, stage, domains, plan.train_folds, extra, cfg.seed)
     val = _validation(domains, plan.val_fold, train, cfg.seed)
     described = {
         "data": list(stage.data),
@@ -144,9 +150,26 @@ def train_stages(
         if not (stage_dir / DONE_FILE).exists():
             plan = _FoldPlan(fold, train_folds, None if shared else val_fold)
             _train_stage(recipe, stage, stage_dir, domains, plan, manifest, init, extra)
-        last = shared or final or recipe.select == "last"
-        init = stage_dir / ("last.pt" if last else "best.pt")
+        init = stage_dir / _checkpoint_name(recipe, shared or final)
     return init
+
+
+def _checkpoint_name(recipe: Recipe, shared_or_final: bool) -> str:
+    """The checkpoint a stage hands on: its last, or its best on the inner fold."""
+    return "last.pt" if shared_or_final or recipe.select == "last" else "best.pt"
+
+
+def run_checkpoint(run_dir: Path, fold: int) -> Path:
+    """The checkpoint that scored test fold ``fold`` in the cross-validation run
+    ``run_dir`` (FileNotFoundError naming it when the fold was not trained there)."""
+    source = Recipe.from_spec(str(run_dir / RUN_RECIPE_FILE))
+    if not source.trained:
+        raise ValueError(f"run {run_dir} is of {source.model}, which has no fold models")
+    last = len(source.stages) - 1
+    chosen = fold_dir(run_dir, fold) / f"stage-{last}" / _checkpoint_name(source, False)
+    if not (chosen.parent / DONE_FILE).is_file():
+        raise FileNotFoundError(f"run {run_dir}: fold {fold} has no finished model ({chosen})")
+    return chosen
 
 
 def _untrained(spec: str) -> torch.nn.Module:
@@ -156,13 +179,33 @@ def _untrained(spec: str) -> torch.nn.Module:
     return load_any_model(spec).module
 
 
-def _stats(model: torch.nn.Module, samples: SampleTensors, dt_s: float) -> np.ndarray:
+def _stats(
+    model: torch.nn.Module, samples: SampleTensors, dt_s: float, drop_frames: int
+) -> np.ndarray:
+    """Per-window statistics of ``model``; with ``drop_frames`` k > 0 every window's
+    history loses frames t-8 ... t-(7+k), refilled (citf_core.sampling.missing)."""
+    from citf_core.evaluation.run import dropped, dropped_scene
+
     scene = wants_scene(model)
-    batches = (
+    batches: Iterator[Batch | SceneBatch] = (
         samples.batch_for(slice(i, i + EVAL_BATCH), scene)
         for i in range(0, len(samples), EVAL_BATCH)
     )
+    if drop_frames:
+        batches = (
+            dropped_scene(b, drop_frames, dt_s)
+            if isinstance(b, SceneBatch)
+            else dropped(b, drop_frames, dt_s)
+            for b in batches
+        )
     return batch_target_stats(model, batches, dt_s)
+
+
+def result_drop_frames(result: Path) -> int:
+    """The history frames a fold result was scored without (0 for results older than the
+    record)."""
+    with np.load(result) as z:
+        return int(z["drop_frames"]) if "drop_frames" in z.files else 0
 
 
 def per_recording(stats: np.ndarray, recording: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -181,15 +224,23 @@ def run_fold(
     out_dir: Path,
     manifest: dict[str, Any],
     rescore: bool = False,
+    drop_frames: int = 0,
 ) -> Path:
     """Train (if the recipe trains) and score fold ``fold``; returns its result file.
     manifest: the domains' samples manifest (their sampler and features). A fold with a
     result is done, unless ``rescore``: then its checkpoint is scored again and its cost
-    record (the training time) kept."""
+    record (the training time) kept. ``drop_frames``: score on windows with that many
+    history frames missing (the result records it; a result scored otherwise is refused)."""
     from citf_core.model.checkpoint import load_checkpoint
 
     here = fold_dir(out_dir, fold)
     if (here / RESULT_FILE).exists() and not rescore:
+        scored = result_drop_frames(here / RESULT_FILE)
+        if scored != drop_frames:
+            raise ValueError(
+                f"{here / RESULT_FILE} was scored with {scored} frames dropped, not "
+                f"{drop_frames}: use another --out"
+            )
         return here / RESULT_FILE
     keep_cost = rescore and (here / COST_FILE).exists()
     start = time.monotonic()
@@ -200,15 +251,21 @@ def run_fold(
         chosen = train_stages(recipe, trained_on, fold, protocol.folds, out_dir, manifest)
         assert chosen is not None  # a trained recipe has a stage on the folds
         model = load_checkpoint(chosen).model
+    elif recipe.reuses_run:
+        model = load_checkpoint(run_checkpoint(Path(recipe.model), fold)).model
     else:
         model = _untrained(recipe.model)
     train_s = time.monotonic() - start
     reference = build_model("cv")
-    arrays: dict[str, np.ndarray] = {"columns": np.array(STAT_COLUMNS)}
+    arrays: dict[str, np.ndarray] = {
+        "columns": np.array(STAT_COLUMNS),
+        "drop_frames": np.array(drop_frames),
+    }
     for d in domains:
         test = subset(d.samples, d.windows([fold]))
-        recordings, model_sums = per_recording(_stats(model, test, dt_s), test.recording)
-        _, ref_sums = per_recording(_stats(reference, test, dt_s), test.recording)
+        stats = _stats(model, test, dt_s, drop_frames)
+        recordings, model_sums = per_recording(stats, test.recording)
+        _, ref_sums = per_recording(_stats(reference, test, dt_s, drop_frames), test.recording)
         arrays |= {
             f"{d.name}/recordings": recordings,
             f"{d.name}/model": model_sums,

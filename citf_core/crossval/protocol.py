@@ -14,6 +14,7 @@ from citf_core.model.registry import TRAINABLE_KINDS
 from citf_core.training.config import TrainConfig
 
 PHYSICS_KINDS = ("cv", "ca", "idm")
+RUN_RECIPE_FILE = "recipe.json"  # what marks a folder as a cross-validation run
 REAL = "real"  # a stage's data entry: the fold's training recordings of every domain
 SELECTIONS = ("best", "last")
 
@@ -32,6 +33,12 @@ def _known_keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ValueError(f"{where}: unknown keys {unknown} (allowed: {sorted(allowed)})")
+
+
+def is_cv_run(spec: str | Path) -> bool:
+    """Whether ``spec`` is the folder of a ``citf cv`` run (its fold models can be scored
+    again, e.g. on windows with missing frames)."""
+    return Path(spec).is_dir() and (Path(spec) / RUN_RECIPE_FILE).is_file()
 
 
 def _derived_kinds(derived: Any, mirror: Any, path: Path) -> tuple[str, ...]:
@@ -155,7 +162,10 @@ class Recipe:
     ``derived``: the kinds of derived copies of the training recordings (mirror, smooth,
     thin) trained on too; the domains' samples folders must hold them (``citf data samples
     --mirror --smooth --thin KEEP``). A recipe file may say ``"mirror": true`` for
-    ``"derived": ["mirror"]``."""
+    ``"derived": ["mirror"]``. ``train_share``: the share of each domain's training
+    recording groups a fold trains on (drawn per fold, seeded; the paper's 25 % data
+    experiment), their derived copies with them. A ``model`` that is a cross-validation
+    run's folder scores that run's fold models again, each on its own fold."""
 
     name: str
     model: str
@@ -163,6 +173,7 @@ class Recipe:
     select: str = "best"
     train_domains: tuple[str, ...] | None = None
     derived: tuple[str, ...] = ()
+    train_share: float = 1.0
 
     def __post_init__(self) -> None:
         if self.model not in (*PHYSICS_KINDS, *TRAINABLE_KINDS) and not Path(self.model).exists():
@@ -178,6 +189,9 @@ class Recipe:
             )
         if self.select not in SELECTIONS:
             raise ValueError(f"recipe {self.name}: select must be one of {SELECTIONS}")
+        share = self.train_share
+        if isinstance(share, bool) or not isinstance(share, int | float) or not 0 < share <= 1:
+            raise ValueError(f"recipe {self.name}: train_share must be in (0, 1], got {share!r}")
         if self.trained and not self.stages:
             raise ValueError(f"recipe {self.name}: a {self.model} model needs training stages")
         if not self.trained and self.stages:
@@ -189,6 +203,11 @@ class Recipe:
     def trained(self) -> bool:
         return self.model in TRAINABLE_KINDS
 
+    @property
+    def reuses_run(self) -> bool:
+        """Whether the model is a cross-validation run's fold models."""
+        return is_cv_run(self.model)
+
     @staticmethod
     def from_spec(spec: str) -> Recipe:
         """A physics model by name (cv, ca, idm), an exported model folder or checkpoint, or
@@ -196,6 +215,9 @@ class Recipe:
         if spec in PHYSICS_KINDS:
             return Recipe(spec, spec)
         path = Path(spec)
+        if is_cv_run(path):  # the run's own fold models, scored again
+            source = _read_json(path / RUN_RECIPE_FILE)
+            return Recipe(str(source.get("name", path.name)), str(path))
         if path.is_dir() or path.suffix == ".pt":  # a model trained elsewhere
             return Recipe(path.name, spec)
         if not path.is_file():
@@ -205,7 +227,16 @@ class Recipe:
         data = _read_json(path)
         _known_keys(
             data,
-            {"name", "model", "stages", "select", "train_domains", "mirror", "derived"},
+            {
+                "name",
+                "model",
+                "stages",
+                "select",
+                "train_domains",
+                "mirror",
+                "derived",
+                "train_share",
+            },
             str(path),
         )
         stages = []
@@ -238,5 +269,6 @@ class Recipe:
             "select": self.select,
             "train_domains": None if self.train_domains is None else list(self.train_domains),
             "derived": list(self.derived),
+            "train_share": self.train_share,
             "stages": [{"data": list(s.data), "train": s.train} for s in self.stages],
         }

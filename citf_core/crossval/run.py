@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 
 from citf_core.crossval.data import DomainData, load_domain, read_manifests
-from citf_core.crossval.fold import run_fold, train_stages
+from citf_core.crossval.fold import run_checkpoint, run_fold, train_stages
 from citf_core.crossval.protocol import REAL, Protocol, Recipe
 from citf_core.crossval.report import cv_report
+from citf_core.sampling.missing import DROP_CHOICES
 
 REPORT_FILE = "cv.json"
 
@@ -39,6 +40,8 @@ def _check(
             f"recipe {recipe.name} trains on derived copies {missing}, but no domain's samples "
             f"hold any (make them with citf data samples --{' --'.join(missing)})"
         )
+    if recipe.reuses_run:
+        _check_reused_run(Path(recipe.model), domains, folds)
     if recipe.trained and recipe.select == "best" and protocol.folds < 3:
         raise ValueError("select 'best' holds out an inner fold: it needs at least 3 folds")
     extra = [Path(e) for s in recipe.stages for e in s.data if e != REAL]
@@ -49,6 +52,28 @@ def _check(
     return domains, manifest
 
 
+def _check_reused_run(run_dir: Path, domains: list[DomainData], folds: list[int]) -> None:
+    """A run's fold models score only the folds they were held out of: its folds must be
+    this protocol's, group for group, and every fold asked must have its model."""
+    try:
+        report = json.loads((run_dir / REPORT_FILE).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"run {run_dir}: no readable {REPORT_FILE}: {exc}") from None
+    theirs = report.get("fold_groups", {})
+    for d in domains:
+        ours = {str(i): sorted(g) for i, g in d.groups_of_fold.items()}
+        if {i: sorted(g) for i, g in theirs.get(d.name, {}).items()} != ours:
+            raise ValueError(
+                f"run {run_dir}: its {d.name} folds are not this protocol's (other recordings "
+                "or another k): its models would score windows they trained on"
+            )
+    for fold in folds:
+        try:
+            run_checkpoint(run_dir, fold)
+        except FileNotFoundError as exc:
+            raise ValueError(str(exc)) from None
+
+
 def _fold_worker(
     protocol: Protocol,
     recipe: Recipe,
@@ -57,6 +82,7 @@ def _fold_worker(
     threads: int,
     manifest: dict[str, Any],
     rescore: bool = False,
+    drop_frames: int = 0,
 ) -> Path:
     import torch
 
@@ -65,7 +91,7 @@ def _fold_worker(
     limit_blas_threads(threads)
     torch.set_num_threads(threads)
     domains = [load_domain(d, protocol.folds) for d in protocol.domains]
-    return run_fold(protocol, recipe, domains, fold, out_dir, manifest, rescore)
+    return run_fold(protocol, recipe, domains, fold, out_dir, manifest, rescore, drop_frames)
 
 
 def run_cv(
@@ -76,6 +102,7 @@ def run_cv(
     jobs: int = 1,
     threads: int = 1,
     rescore: bool = False,
+    drop_frames: int = 0,
 ) -> dict[str, Any]:
     """Cross-validate ``recipe``; returns the report (also ``out_dir/cv.json``).
 
@@ -84,9 +111,12 @@ def run_cv(
     ``threads`` when jobs is 1; a stage's own ``threads`` applies while it trains).
     Resumable: folds with a result and stages marked done are not run again; ``rescore``
     scores the folds' finished checkpoints again (metrics added since), training nothing
-    that is done.
+    that is done. ``drop_frames`` k > 0 scores every model, CV included, on windows
+    whose history lost frames t-8 ... t-(7+k) (the paper's missing-data sets).
     """
     folds = list(range(protocol.folds)) if folds is None else folds
+    if drop_frames and drop_frames not in DROP_CHOICES:
+        raise ValueError(f"drop_frames must be one of {DROP_CHOICES}, got {drop_frames}")
     domains, manifest = _check(protocol, recipe, folds)
     start = time.monotonic()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -98,18 +128,22 @@ def run_cv(
 
         torch.set_num_threads(threads)
         for fold in folds:
-            run_fold(protocol, recipe, domains, fold, out_dir, manifest, rescore)
+            run_fold(protocol, recipe, domains, fold, out_dir, manifest, rescore, drop_frames)
     else:
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [
-                pool.submit(_fold_worker, protocol, recipe, f, out_dir, threads, manifest, rescore)
+                pool.submit(
+                    _fold_worker,
+                    *(protocol, recipe, f, out_dir, threads, manifest, rescore, drop_frames),
+                )
                 for f in folds
             ]
             for future in futures:
                 future.result()
     groups = {d.name: d.groups_of_fold for d in domains}
     report = cv_report(protocol, recipe, out_dir, folds, groups, time.monotonic() - start)
+    report["drop_frames"] = drop_frames
     (out_dir / REPORT_FILE).write_text(json.dumps(report, indent=2) + "\n")
     return report
 

@@ -59,6 +59,7 @@ def test_physics_recipe_writes_the_report(
         ({}, "cv", ["--run-folds", "a,b"], "--run-folds"),
         ({}, "cv", ["--run-folds", "5"], "folds to run"),
         ({}, "cv", ["--jobs", "0"], "--jobs"),
+        ({}, "cv", ["--drop-frames", "4"], "--drop-frames must be one of (3, 5, 8)"),
     ],
 )
 def test_bad_input_is_one_line_and_writes_nothing(

@@ -233,3 +233,70 @@ def test_rescore_adds_metrics_to_finished_folds_and_keeps_their_cost(
     report = run_cv(protocol, Recipe("cv", "cv"), out, folds=[0], rescore=True)
     assert 0.0 <= report["domains"]["highway"]["metrics"]["inside_sigma"]["1"]["value"] <= 1.0
     assert "123.0" in cost.read_text()  # the training time of the fold is kept
+
+
+def test_a_runs_fold_models_are_scored_again_on_missing_frames(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    protocol, source = _protocol(domains), tmp_path / "source"
+    original = run_cv(protocol, Recipe("tiny", "citf", (Stage(("real",), train),)), source, [0])
+    reused = Recipe.from_spec(str(source))
+    assert reused.name == "tiny" and reused.reuses_run and not reused.trained
+    again = run_cv(protocol, reused, tmp_path / "again", folds=[0])
+    assert again["domains"] == original["domains"]  # the same models on the same windows
+    assert not (fold_dir(tmp_path / "again", 0) / "stage-0").exists()  # nothing trained
+    missing = run_cv(protocol, reused, tmp_path / "drop5", folds=[0], drop_frames=5)
+    assert missing["drop_frames"] == 5 and again["drop_frames"] == 0
+    hw, hw5 = again["domains"]["highway"], missing["domains"]["highway"]
+    assert hw5["windows"] == hw["windows"]
+    assert hw5["metrics"]["ade_m"]["value"] != hw["metrics"]["ade_m"]["value"]
+    # constant-velocity tracks: the refilled history keeps CV exact
+    assert hw5["cv_on_same_windows"]["ade_m"] == pytest.approx(0.0, abs=1e-4)
+    with pytest.raises(ValueError, match="scored with 5 frames dropped, not 3"):
+        run_cv(protocol, reused, tmp_path / "drop5", folds=[0], drop_frames=3)
+    with pytest.raises(ValueError, match="fold 1 has no finished model"):
+        run_cv(protocol, reused, tmp_path / "fold1", folds=[1])
+    with pytest.raises(ValueError, match="highway folds are not this protocol's"):
+        run_cv(_protocol(domains, folds=2), reused, tmp_path / "k2", folds=[0])
+    with pytest.raises(ValueError, match="drop_frames must be one of"):
+        run_cv(protocol, reused, tmp_path / "drop4", folds=[0], drop_frames=4)
+    assert not (tmp_path / "fold1").exists() and not (tmp_path / "k2").exists()
+
+
+def test_a_share_of_the_training_groups_is_drawn_per_fold(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    from citf_core.crossval.data import load_domain, share_of_groups
+
+    highway = load_domain(_protocol(domains).domains[0], 3)  # folds: {1, 2}, {3}, {4}
+    every = highway.windows([0, 1], ("mirror",))
+    half = highway.windows([0, 1], ("mirror",), share=0.5, seed=0)
+    groups = set(highway.group[half])
+    assert len(groups) == 2 and groups <= {"1", "2", "3"}  # ceil(0.5 * 3) whole groups
+    assert set(half) < set(every)
+    assert set(half) == set(every[np.isin(highway.group[every], sorted(groups))])
+    assert share_of_groups(["1", "2", "3"], 0.5, 0) == sorted(groups)  # seeded
+    assert share_of_groups(["1", "2", "3"], 0.01, 0) != []  # at least one group
+    assert share_of_groups(["1", "2", "3"], 1.0, 5) == ["1", "2", "3"]
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    counts = {}
+    for share in (1.0, 0.25):
+        recipe = Recipe("s", "citf", (Stage(("real",), train),), select="last", train_share=share)
+        out = tmp_path / str(share)
+        run_cv(_protocol(domains), recipe, out, folds=[2])
+        summary = json.loads((fold_dir(out, 2) / "stage-0" / "summary.json").read_text())
+        counts[share] = summary["train_samples"]
+        assert json.loads((out / "recipe.json").read_text())["train_share"] == share
+    assert 0 < counts[0.25] < counts[1.0]
+
+
+def test_a_recipe_file_names_its_share_of_training_data(tmp_path: Path) -> None:
+    stages = [{"data": ["real"], "train": {"epochs": 1}}]
+    path = tmp_path / "r.json"
+    path.write_text(json.dumps({"model": "citf", "stages": stages, "train_share": 0.25}))
+    assert Recipe.from_spec(str(path)).train_share == 0.25
+    for bad in (0, 1.5, "0.25", True):
+        path.write_text(json.dumps({"model": "citf", "stages": stages, "train_share": bad}))
+        with pytest.raises(ValueError, match=r"train_share must be in \(0, 1\]"):
+            Recipe.from_spec(str(path))
