@@ -76,8 +76,8 @@ screenshots: setup
 shipped-quality: setup
 	$(BIN)/python tests/citf_core/evaluation/test_shipped_model.py
 
-# US-101 split by scene number (validation 3, 6, 12; test 15, 16) for the single-split
-# experiments below, which predate the cross-validated protocol.
+# US-101 split by scene number (validation 3, 6, 12; test 15, 16) for single-split
+# experiments (citf train --val-data; docs/training.md), which predate the protocol.
 VAL_GROUPS := 3,6,12
 us101-split-data: setup
 	mkdir -p $(DATA)
@@ -86,39 +86,48 @@ us101-split-data: setup
 		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
 		--no-progress
 
-# The paper's ablation (Models A-F) and its 25% training-data experiment on our data, with
-# one small budget for every run (4 min, one thread, US-101 training scenes only).
-ABLATION_ARGS := --val-data $(DATA)/samples-us101 --time-budget-min 4 --threads 1 --seed 0 --force
-.PHONY: ablations
-ablations: us101-split-data
-	for v in A B C D E F; do \
-		$(BIN)/citf train --data $(DATA)/samples-us101 $(ABLATION_ARGS) --ablation $$v \
-			--out $(RUNS)/ablation-$$v > $(RUNS)/ablation-$$v.log 2>&1 & \
-		if [ $$v = B ] || [ $$v = D ] || [ $$v = F ]; then wait; fi; \
+# The paper's ablation (Models A-E; F is the shipped recipe itself) and its 25 %-data
+# experiment under the protocol: the shipped recipe with one change each, folds 1 and 3
+# (about 1.7 h on the 2 cores), beside the shipped recipe's, CV's and the LSTM's runs on
+# those folds (scored again, minutes).
+ABLATIONS := A B C D E 25pct
+.PHONY: cv-ablations cv-missing
+cv-ablations: cv-aug-data
+	for v in $(ABLATIONS); do \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) \
+			--recipe configs/cv/ablation/citf-scene-real-aug-8ep-$$v.json \
+			--out $(RUNS)/cv/ablation-aug8-$$v --run-folds 1,3 --jobs 2 || exit 1; \
 	done
-	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/samples-us101-25 --stride 1 \
-		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
-		--fraction 0.25 --no-progress
-	$(BIN)/citf train --data $(DATA)/samples-us101-25 $(ABLATION_ARGS) --out $(RUNS)/citf-25pct
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RUN) \
+		--out $(DEFAULT_RUN)-folds13 --run-folds 1,3
+	$(CV) --recipe cv --out $(RUNS)/cv/cv-folds13 --run-folds 1,3
 
-# The runs docs/results.md and docs/default-model.md show (the cross-validated baselines
-# and scene-centric recipes, the default recipe's folds and the 14-epoch recipe judged
-# beside it; the shipped model is the default recipe trained on every fold, so its
-# held-out numbers are that recipe's), then the pages.
+# The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
+# protocol: the shipped recipe's fold models and CV scored again on them (minutes each).
+cv-missing: setup
+	for k in 3 5 8; do \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RUN) \
+			--out $(DEFAULT_RUN)-drop$$k --drop-frames $$k || exit 1; \
+		$(CV) --recipe cv --out $(RUNS)/cv/cv-drop$$k --drop-frames $$k || exit 1; \
+	done
+
+# The runs docs/results.md and docs/default-model.md show, then the pages: the physics
+# baselines, the default recipe's folds and final model (make train-default), the recipes
+# judged beside it, the LSTM with the same recipe (folds 1 and 3), the ablations and the
+# missing-data scores. The earlier recipes of results.md's last sections (make
+# cv-baselines cv-scene, and configs/cv/citf-scene-*.json) are quoted there as they were
+# measured; their runs are not needed to build the page.
 .PHONY: results
-results: cv-baselines cv-scene cv-sim-data cv-aug-data
-	$(CV) --recipe configs/cv/citf-scene-real-mirror.json --out $(RUNS)/cv/citf-scene-real-mirror \
-		--jobs 2
-	$(CV) --recipe configs/cv/citf-scene-sim-mirror.json --out $(RUNS)/cv/citf-scene-sim-mirror \
-		--jobs 2
+results: cv-data cv-aug-data
+	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
+	$(MAKE) train-default
 	$(CV) --recipe configs/cv/citf-scene-real-mirror-8ep.json \
 		--out $(RUNS)/cv/citf-scene-real-mirror-8ep --jobs 2
 	$(CV) --recipe configs/cv/citf-scene-real-mirror-14ep.json \
 		--out $(RUNS)/cv/citf-scene-real-mirror-14ep --jobs 2
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) \
-		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/lstm-real-aug-8ep.json \
 		--out $(RUNS)/cv/lstm-real-aug-8ep --run-folds 1,3 --jobs 2
+	$(MAKE) cv-ablations cv-missing
 	$(BIN)/citf report --spec docs/results.spec.json
 	$(BIN)/citf report --spec docs/default-model.spec.json --out docs/default-model.md \
 		--figures docs/figures/default-model
