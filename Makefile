@@ -103,12 +103,12 @@ cv-ablations: cv-aug-data
 	$(CV) --recipe cv --out $(RUNS)/cv/cv-folds13 --run-folds 1,3
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
-# protocol: the shipped recipe's fold models and CV scored again on them (minutes each).
+# protocol: the shipped recipe's fold models scored again on them (minutes each; CV reads
+# only the current step, which no set drops, so its row is the same).
 cv-missing: setup
 	for k in 3 5 8; do \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RUN) \
 			--out $(DEFAULT_RUN)-drop$$k --drop-frames $$k || exit 1; \
-		$(CV) --recipe cv --out $(RUNS)/cv/cv-drop$$k --drop-frames $$k || exit 1; \
 	done
 
 # The runs docs/results.md and docs/default-model.md show, then the pages: the physics
