@@ -13,7 +13,7 @@ import numpy as np
 
 from citf_core.crossval.data import DomainData, load_domain, read_manifests
 from citf_core.crossval.fold import run_checkpoint, run_fold, train_stages
-from citf_core.crossval.protocol import REAL, Protocol, Recipe
+from citf_core.crossval.protocol import REAL, RUN_RECIPE_FILE, Protocol, Recipe
 from citf_core.crossval.report import cv_report
 from citf_core.sampling.missing import DROP_CHOICES
 
@@ -120,7 +120,7 @@ def run_cv(
     domains, manifest = _check(protocol, recipe, folds)
     start = time.monotonic()
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "recipe.json").write_text(json.dumps(recipe.to_dict(), indent=2) + "\n")
+    (out_dir / RUN_RECIPE_FILE).write_text(json.dumps(recipe.to_dict(), indent=2) + "\n")
     if recipe.trained:  # stages that use no fold data run once, before the folds
         train_stages(recipe, domains, None, protocol.folds, out_dir, manifest)
     if jobs <= 1:
