@@ -22,6 +22,7 @@ from citf_core.model.normalization import Normalization
 from citf_core.model.registry import (
     CONFIG_CLASSES,
     build_model,
+    fill_added_fields,
     model_config,
     model_kind,
     model_normalization,
@@ -83,8 +84,10 @@ def rebuild_model(
 ) -> nn.Module:
     """The untrained model a checkpoint or manifest records (kind, model config,
     normalisation statistics); a record that lacks a field of today's config was written by
-    an older version and is refused (a default would silently build another model)."""
+    an older version and is refused (a default would silently build another model), but
+    for the added fields whose values build that older model (fill_added_fields)."""
     if kind in CONFIG_CLASSES:
+        config = fill_added_fields(kind, config)
         missing = sorted({f.name for f in fields(CONFIG_CLASSES[kind])} - set(config))
         if missing:
             raise ValueError(

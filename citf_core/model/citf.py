@@ -14,6 +14,7 @@ from citf_core.model.gru_pair import paired_gru, pairing_on
 from citf_core.model.inputs import check_inputs, step_validity, zero_invalid
 from citf_core.model.layers import mlp
 from citf_core.model.leanformer import Leanformer, MeanPoolInteraction
+from citf_core.model.maneuver_context import window_pairs
 from citf_core.model.normalization import InputNormalizer, Normalization
 from citf_core.model.prediction import PredictionTensors
 from citf_core.model.prior import VelocityPrior
@@ -30,6 +31,7 @@ class CITF(nn.Module):
         self.history_steps = config.history_steps
         self.relative_priority = config.relative_priority
         self.agent_history = config.agent_history
+        self.maneuver_neighbors = config.maneuver_neighbors
         self.normalizer = InputNormalizer(normalization or Normalization())
         c = config
         self._build_form_modules(c)
@@ -154,7 +156,13 @@ class CITF(nn.Module):
             o_bar = self.pool(tokens, agent_mask)
         else:
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
-        out = self.decoder(o_bar, zero_invalid(std_kin[:, :1], valid[:, :1])[:, 0])
+        pair: Tensor | None = None
+        pair_defined: Tensor | None = None
+        if self.maneuver_neighbors:
+            raw_pair, pair_defined = window_pairs(raw_kin, valid)
+            pair = self.normalizer.pair(raw_pair, True)
+        target_std = zero_invalid(std_kin[:, :1], valid[:, :1])[:, 0]
+        out = self.decoder(o_bar, target_std, pair, pair_defined)
         if self.prior is None:
             return out
         mu = out.mu_m + self.prior(raw_kin)

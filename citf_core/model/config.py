@@ -25,6 +25,12 @@ ABLATIONS = {
 }
 
 
+# CITFConfig fields added after models were trained with the version before them, with
+# the value that builds those models: a record without them is such a model (registry's
+# fill_added_fields). Any other missing field is refused.
+ADDED_CITF_FIELDS: dict[str, Any] = {"maneuver_neighbors": False, "maneuver_neighbor_dim": 32}
+
+
 def _check_positive(config: Any) -> None:
     for f in fields(config):
         value = getattr(config, f.name)
@@ -83,6 +89,10 @@ class CITFConfig:
     # the maneuver heads also read the target's own standardised history (see decoder.py)
     maneuver_history: bool = True
     maneuver_history_dim: int = 32
+    # the maneuver heads also read the neighbours' kinematics relative to the target
+    # (see maneuver_context.py)
+    maneuver_neighbors: bool = False
+    maneuver_neighbor_dim: int = 32
 
     def __post_init__(self) -> None:
         _check_positive(self)

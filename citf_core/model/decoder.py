@@ -13,7 +13,11 @@ only through the fused tokens and two LSTMs, the target's speed changes did not 
 heads within our budgets: every real-recipe CITF without it scored exactly the share of
 "constant" on the test windows (docs/model.md has the numbers).
 
-Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width.
+With ``maneuver_neighbors`` they also read :class:`NeighbourContext`'s summary of the
+target's neighbours.
+
+Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width, K
+neighbour slots.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from torch import Tensor, nn
 from citf_core.batch import N_KINEMATICS
 from citf_core.model.config import CITFConfig
 from citf_core.model.layers import TokenGroupNorm, gaussian_params, mlp, uniform_maneuvers
+from citf_core.model.maneuver_context import NeighbourContext
 from citf_core.model.prediction import PredictionTensors
 
 
@@ -63,8 +68,12 @@ class MultimodalDecoder(nn.Module):
             if config.maneuver_history and config.multimodal
             else None
         )
-        self.lateral = nn.Linear(d + ego, 3) if config.multimodal else None
-        self.longitudinal = nn.Linear(d + ego, 3) if config.multimodal else None
+        around = config.maneuver_neighbor_dim if config.maneuver_neighbors else 0
+        self.neighbours = (
+            NeighbourContext(around) if config.maneuver_neighbors and config.multimodal else None
+        )
+        self.lateral = nn.Linear(d + ego + around, 3) if config.multimodal else None
+        self.longitudinal = nn.Linear(d + ego + around, 3) if config.multimodal else None
 
     def _maneuvers(self, summary: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """(B, d [+ ego]) -> lateral (B, 3), longitudinal (B, 3), modes (B, M) = their
@@ -77,8 +86,16 @@ class MultimodalDecoder(nn.Module):
         lat, lon = uniform_maneuvers(summary.shape[0], summary)
         return lat, lon, torch.ones_like(summary[:, :1])
 
-    def forward(self, o_bar: Tensor, target_history: Tensor) -> PredictionTensors:
-        """o_bar (B, H, d_z), target_history (B, H, 6) standardised, 0 where unobserved."""
+    def forward(
+        self,
+        o_bar: Tensor,
+        target_history: Tensor,
+        pair: Tensor | None = None,
+        pair_defined: Tensor | None = None,
+    ) -> PredictionTensors:
+        """o_bar (B, H, d_z), target_history (B, H, 6) standardised, 0 where unobserved;
+        pair (B, K, H, 6) and pair_defined (B, K, H): the neighbours relative to the target,
+        scaled (read only with ``maneuver_neighbors``)."""
         b = o_bar.shape[0]
         summary = self.second(self.first(o_bar), last_only=True)[:, 0]  # (B, d): current step
         raw = self.head(summary).reshape(b, self.n_modes, self.future_steps, 5)
@@ -86,5 +103,9 @@ class MultimodalDecoder(nn.Module):
         heads_in = summary
         if self.ego is not None:
             heads_in = torch.cat([summary, self.ego(target_history.reshape(b, -1))], dim=-1)
+        if self.neighbours is not None:
+            if pair is None or pair_defined is None:
+                raise ValueError("maneuver_neighbors needs the neighbours' pair features")
+            heads_in = torch.cat([heads_in, self.neighbours(pair, pair_defined)], dim=-1)
         lat, lon, modes = self._maneuvers(heads_in)
         return PredictionTensors(mu, sigma, rho, modes, lat, lon)

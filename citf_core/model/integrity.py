@@ -119,10 +119,11 @@ def rebuild_from_manifest(
     the model so built reproduces the file's outputs."""
     from citf_core.model.checkpoint import rebuild_model
     from citf_core.model.params import count_parameters
+    from citf_core.model.registry import fill_added_fields
 
     kind = manifest["model_kind"]
     _check_kind(manifest, module)
-    config = dict(manifest["model_config"])
+    config = fill_added_fields(kind, dict(manifest["model_config"]))
     defaults = _default_config(kind)
     if fill_defaults:
         config = {**defaults, **config}

@@ -12,6 +12,7 @@ from torch import nn
 
 from citf_core.model.citf import CITF
 from citf_core.model.config import (
+    ADDED_CITF_FIELDS,
     CITFConfig,
     IDMConfig,
     LSTMBaselineConfig,
@@ -34,6 +35,14 @@ CONFIG_CLASSES: dict[str, type] = {
 TRAINABLE_KINDS = ("citf", "citf-scene", "lstm")
 SCENE_KINDS = ("citf-scene",)  # the kinds that read a SceneBatch
 CITF_KINDS = ("citf", "citf-scene")  # the paper's target-centric CITF and the scene-centric
+
+
+def fill_added_fields(kind: str, config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` with the fields added since it may have been written (ADDED_CITF_FIELDS,
+    whose values build the model of before) where it lacks them."""
+    if kind in CITF_KINDS:
+        return {**ADDED_CITF_FIELDS, **config}
+    return dict(config)
 
 
 def build_model(

@@ -128,8 +128,9 @@ class SceneCITF(CITF):
         )
         tokens = torch.cat(streams, dim=-1)  # eq. 32: O of every vehicle, (V, H, d_z)
         rows, slot_ok = target_slots(targets, neighbors)
+        pair, pair_ok = torch.zeros(0), torch.zeros(0, dtype=torch.bool)
         if self.scene_leanformer is not None:
-            pair, _ = pair_kinematics(
+            pair, pair_ok = pair_kinematics(
                 raw, vehicle_heading_rad, valid, rows, slot_ok, self.relative_priority
             )
             slot_valid = valid[rows] & slot_ok[:, :, None]
@@ -149,7 +150,15 @@ class SceneCITF(CITF):
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
         own_target = own[targets]  # (B, H, 6): the target's track in its own frame
         std_target = zero_invalid(self.normalizer.kinematics(own_target), valid[targets])
-        out = self.decoder(o_bar, std_target)
+        if self.maneuver_neighbors:  # the heads read the neighbours (slots 1..K)
+            if self.scene_leanformer is None or not self.relative_priority:
+                pair, pair_ok = pair_kinematics(
+                    raw, vehicle_heading_rad, valid, rows, slot_ok, True
+                )
+            scaled = self.normalizer.pair(pair[:, 1:], True)
+            out = self.decoder(o_bar, std_target, scaled, pair_ok[:, 1:])
+        else:
+            out = self.decoder(o_bar, std_target)
         if self.prior is None:
             return out
         mu = out.mu_m + self.prior(own_target[:, None])

@@ -296,3 +296,19 @@ def test_a_record_from_an_older_config_is_refused_not_guessed() -> None:
     del config["velocity_prior"]  # a field added after the record was written
     with pytest.raises(ValueError, match=r"lacks \['velocity_prior'\]: written by an older"):
         rebuild_model("citf", config, None)
+
+
+def test_a_checkpoint_from_before_an_added_field_is_the_model_of_before(tmp_path: Path) -> None:
+    from citf_core.model.config import ADDED_CITF_FIELDS
+
+    torch.manual_seed(0)
+    model = build_model("citf-scene").eval()
+    path = save_checkpoint(tmp_path / "c.pt", model)
+    payload = torch.load(path, weights_only=True)
+    for field in ADDED_CITF_FIELDS:
+        del payload["model_config"][field]
+    torch.save(payload, path)
+    loaded = load_checkpoint(path).model
+    assert loaded.config == model.config  # the added fields' values build that model
+    for a, b in zip(loaded.state_dict().values(), model.state_dict().values(), strict=True):
+        assert torch.equal(a, b)
