@@ -33,7 +33,8 @@ def test_the_summary_ignores_slot_order_and_unobserved_neighbours() -> None:
     torch.testing.assert_close(context(pair[:, order], defined[:, order]), out)
     # a padded slot (never observed) changes nothing, whatever its values
     extra = torch.randn(5, 1, 16, 6) * 100
-    padded = context(torch.cat([pair, extra], 1), torch.cat([defined, torch.zeros(5, 1, 16).bool()], 1))
+    unseen = torch.zeros(5, 1, 16, dtype=torch.bool)
+    padded = context(torch.cat([pair, extra], 1), torch.cat([defined, unseen], 1))
     torch.testing.assert_close(padded, out)
     assert torch.equal(context(pair[:, :0], defined[:, :0]), torch.zeros(5, 16))
     # what it reads: now and 1 s before; other steps do not enter
