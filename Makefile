@@ -88,7 +88,7 @@ us101-split-data: setup
 
 # The paper's ablation (Models A-E; F is the shipped recipe itself) and its 25 %-data
 # experiment under the protocol: the shipped recipe with one change each (and with another
-# seed, the run-to-run spread they are read against), folds 1 and 3 (about 2 h on the 2
+# seed, the run-to-run spread they are read against), folds 1 and 3 (about 1.5 h on the 2
 # cores), beside the shipped recipe's and CV's runs on those folds (scored again, minutes).
 ABLATIONS := A B C D E 25pct seed1
 .PHONY: cv-ablations cv-missing
