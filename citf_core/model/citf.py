@@ -31,7 +31,7 @@ class CITF(nn.Module):
         self.history_steps = config.history_steps
         self.relative_priority = config.relative_priority
         self.agent_history = config.agent_history
-        self.maneuver_neighbors = config.maneuver_neighbors
+        self.maneuver_neighbors = config.heads_read_neighbours  # pair inputs for the heads
         self.normalizer = InputNormalizer(normalization or Normalization())
         c = config
         self._build_form_modules(c)

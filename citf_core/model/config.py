@@ -117,6 +117,12 @@ class CITFConfig:
         return 9 if self.multimodal else 1
 
     @property
+    def heads_read_neighbours(self) -> bool:
+        """Whether maneuver heads exist and read the neighbours (``maneuver_neighbors``;
+        Model E has no heads, so nothing to read them)."""
+        return self.maneuver_neighbors and self.multimodal
+
+    @property
     def lean_dim(self) -> int:
         """d_z: width of the Leanformer tokens, the concat of the active streams."""
         return self.stream_dim * (1 + int(self.use_safety) + int(self.use_behaviour))

@@ -68,10 +68,8 @@ class MultimodalDecoder(nn.Module):
             if config.maneuver_history and config.multimodal
             else None
         )
-        around = config.maneuver_neighbor_dim if config.maneuver_neighbors else 0
-        self.neighbours = (
-            NeighbourContext(around) if config.maneuver_neighbors and config.multimodal else None
-        )
+        around = config.maneuver_neighbor_dim if config.heads_read_neighbours else 0
+        self.neighbours = NeighbourContext(around) if config.heads_read_neighbours else None
         self.lateral = nn.Linear(d + ego + around, 3) if config.multimodal else None
         self.longitudinal = nn.Linear(d + ego + around, 3) if config.multimodal else None
 

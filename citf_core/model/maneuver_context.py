@@ -2,9 +2,9 @@
 
 Shapes: B targets, K neighbour slots, H history steps, d the embedding width.
 
-The longitudinal maneuver is mostly the leader's gap and closing speed; reached only
-through the fused tokens and the decoder's two LSTMs, it did not train the heads well
-(docs/model.md). With this option the heads read each neighbour's position, velocity and
+The longitudinal maneuver is mostly the leader's gap and closing speed, which otherwise
+reach the heads only through the fused tokens and the decoder's two LSTMs (docs/model.md;
+not screened yet). With this option the heads read each neighbour's position, velocity and
 acceleration relative to the target in the target's frame (eq. 29's P_ij, scaled as the
 priority inputs), now and 1 s before, with whether each was observed: one MLP per
 neighbour, then a maximum over the observed ones, so any K and any slot order give the

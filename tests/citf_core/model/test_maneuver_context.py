@@ -75,3 +75,12 @@ def test_models_with_it_script_and_give_the_eager_numbers(ablation: str) -> None
         torch.testing.assert_close(scripted.longitudinal_prob, eager.longitudinal_prob)
         torch.testing.assert_close(scripted.mu_m, eager.mu_m)
     assert build_model("citf-scene").decoder.neighbours is None  # off by default
+
+
+def test_a_model_without_maneuver_heads_reads_no_neighbours() -> None:
+    config = CITFConfig.ablation("E", maneuver_neighbors=True)
+    assert not config.heads_read_neighbours
+    for kind in ("citf-scene", "citf"):
+        model = build_model(kind, config.to_dict()).eval()
+        assert model.decoder.neighbours is None and not model.maneuver_neighbors
+        script_model(model)
