@@ -31,7 +31,7 @@ class CITF(nn.Module):
         self.history_steps = config.history_steps
         self.relative_priority = config.relative_priority
         self.agent_history = config.agent_history
-        self.maneuver_neighbors = config.heads_read_neighbours  # pair inputs for the heads
+        self.heads_read_neighbours = config.heads_read_neighbours  # pair inputs for the heads
         self.normalizer = InputNormalizer(normalization or Normalization())
         c = config
         self._build_form_modules(c)
@@ -158,7 +158,7 @@ class CITF(nn.Module):
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
         pair: Tensor | None = None
         pair_defined: Tensor | None = None
-        if self.maneuver_neighbors:
+        if self.heads_read_neighbours:
             raw_pair, pair_defined = window_pairs(raw_kin, valid)
             pair = self.normalizer.pair(raw_pair, True)
         target_std = zero_invalid(std_kin[:, :1], valid[:, :1])[:, 0]

@@ -150,7 +150,7 @@ class SceneCITF(CITF):
             raise RuntimeError("CITF needs an interaction module or its Model D replacement")
         own_target = own[targets]  # (B, H, 6): the target's track in its own frame
         std_target = zero_invalid(self.normalizer.kinematics(own_target), valid[targets])
-        if self.maneuver_neighbors:  # the heads read the neighbours (slots 1..K)
+        if self.heads_read_neighbours:  # the heads read the neighbours (slots 1..K)
             if self.scene_leanformer is None or not self.relative_priority:
                 pair, pair_ok = pair_kinematics(
                     raw, vehicle_heading_rad, valid, rows, slot_ok, True

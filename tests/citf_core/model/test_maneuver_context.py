@@ -82,5 +82,5 @@ def test_a_model_without_maneuver_heads_reads_no_neighbours() -> None:
     assert not config.heads_read_neighbours
     for kind in ("citf-scene", "citf"):
         model = build_model(kind, config.to_dict()).eval()
-        assert model.decoder.neighbours is None and not model.maneuver_neighbors
+        assert model.decoder.neighbours is None and not model.heads_read_neighbours
         script_model(model)
