@@ -71,7 +71,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--profile", action="store_true")
     parser.add_argument(
-        "--program", action="store_true", help="also TorchScript against torch.export"
+        "--program", action="store_true", help="also TorchScript against torch.export and ONNX"
     )
     parser.add_argument(
         "--train", type=int, default=0, metavar="STEPS", help="also time STEPS training steps"
@@ -130,8 +130,9 @@ def _programs(
     folder = Path(tempfile.mkdtemp())
     loaded = {}
     for kind, model in eager.items():
-        out = export_model(model, folder / kind, program=True)
-        for runtime in ("torchscript", "export"):
+        scene = kind == "scene"  # ONNX export takes the scene-centric form only
+        out = export_model(model, folder / kind, program=True, onnx=scene)
+        for runtime in ("torchscript", "export", "onnx") if scene else ("torchscript", "export"):
             loaded[f"{kind} {runtime}"] = load_exported(out, runtime=runtime)
     print("\n| frames | targets | " + " | ".join(f"{k} ms" for k in loaded) + " |")
     print("|---:|---:|" + "---:|" * len(loaded))

@@ -62,7 +62,7 @@ def create_app(settings: ServiceSettings, model: ExportedModel | None = None) ->
         compile_kernels()  # the feature loops: seconds on a cold cache, not on a request
         compile_renderer()  # the path-to-JSON loop, likewise
         torch.set_num_threads(settings.torch_threads)
-        loaded = (model or load_exported(settings.model_path)).split_rows(settings.inference_parts)
+        loaded = (model or load_service_model(settings)).split_rows(settings.inference_parts)
         steps = TimedExecutor("citf-steps")
         predictor = build_predictor(settings, loaded, metrics, steps)
         predictor.store.owner_limit = keys.max_sessions
@@ -112,6 +112,14 @@ OPEN_MODE_WARNING = (
     "citf: OPEN MODE: no API keys are configured (CITF_API_KEYS_FILE, CITF_API_KEYS); "
     "anyone who reaches %s:%d can read, advance and delete every session"
 )
+
+
+def load_service_model(settings: ServiceSettings) -> ExportedModel:
+    """The model of ``settings.model_path`` in the settings' runtime (ValueError as
+    :func:`load_exported`); in ONNX Runtime a forward runs on ``inference_parts`` threads."""
+    return load_exported(
+        settings.model_path, runtime=settings.runtime, threads=settings.inference_parts
+    )
 
 
 def key_ring(settings: ServiceSettings) -> KeyRing:

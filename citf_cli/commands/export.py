@@ -54,6 +54,9 @@ def register(subparsers: Any) -> None:
         "--program", action="store_true", help="also write model.pt2 (torch.export), see docs"
     )
     p.add_argument(
+        "--onnx", action="store_true", help="also write model.onnx (ONNX Runtime), see docs"
+    )
+    p.add_argument(
         "--cv-report",
         type=Path,
         help="a citf cv report (cv.json) of the model's recipe: its held-out metrics go into "
@@ -112,7 +115,7 @@ def _refresh(args: argparse.Namespace) -> int:
     from citf_core.model import load_exported
     from citf_core.model.export import refresh_manifest
 
-    if args.untrained or args.checkpoint is not None or args.program or args.cv_report:
+    if args.untrained or args.checkpoint is not None or args.program or args.onnx or args.cv_report:
         raise CliError("--refresh-manifest takes only --out (the exported model directory)")
     try:
         refresh_manifest(args.out)
@@ -151,8 +154,9 @@ def run(args: argparse.Namespace) -> int:
             training_summary=summary or None,
             metrics=metrics,
             program=args.program,
+            onnx=args.onnx,
         )
-    except RuntimeError as exc:  # torch.export of a graph it cannot trace
-        raise CliError(f"torch.export failed: {one_line(exc)}") from exc
+    except (RuntimeError, ValueError) as exc:  # a graph torch.export or ONNX cannot take
+        raise CliError(f"export failed: {one_line(exc)}") from exc
     print(f"exported {type(model).__name__} ({count_parameters(model):,} parameters) to {out}")
     return 0

@@ -155,14 +155,13 @@ def run(args: argparse.Namespace) -> int:
     """Handler: check the settings and the model, then serve until interrupted."""
     import uvicorn
 
-    from citf_core.model import load_exported
     from citf_core.runtime import keep_freed_memory
-    from service.app import create_app
+    from service.app import create_app, load_service_model
 
     settings = load_settings(args)
     _check_limits(args)
     try:
-        model = load_exported(settings.model_path)
+        model = load_service_model(settings)
     except ValueError as exc:
         raise CliError(f"cannot serve model {settings.model_path}: {exc}") from exc
     _check_listen(settings.host, settings.port)

@@ -14,6 +14,8 @@ with ``torch.jit.script``, which keeps the data-dependent masking and the ablati
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,7 @@ from citf_core.io import atomic_path
 from citf_core.model.inputs import WINDOW_INPUT_FIELDS, wants_scene
 from citf_core.model.integrity import (
     MODEL_HASH_KEY,
+    ONNX_HASH_KEY,
     OUTPUT_SIGNATURE_KEY,
     PROGRAM_HASH_KEY,
     file_sha256,
@@ -123,18 +126,34 @@ def export_model(
     training_summary: dict[str, Any] | None = None,
     metrics: dict[str, Any] | None = None,
     program: bool = False,
+    onnx: bool = False,
 ) -> Path:
     """Write ``out_dir/model.ts`` and ``out_dir/manifest.json`` (with ``program`` also
-    ``model.pt2``, see :mod:`citf_core.model.program`); returns ``out_dir``."""
+    ``model.pt2``, see :mod:`citf_core.model.program`; with ``onnx`` also ``model.onnx``,
+    see :mod:`citf_core.model.onnx_program`); returns ``out_dir``."""
+    from citf_core.model.onnx_program import ONNX_FILE, export_onnx
     from citf_core.model.program import PROGRAM_FILE, export_program
 
+    if onnx and not wants_scene(model):
+        raise ValueError("ONNX export is for the scene-centric model (kind citf-scene) only")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     manifest = build_manifest(model, training_summary, metrics)
-    script_model(model).save(str(out / MODEL_FILE))
-    if program:
-        export_program(model, out)
-        manifest["program_file"] = PROGRAM_FILE
+    # every file is written beside, then moved in: a failed export leaves out_dir as it was
+    with tempfile.TemporaryDirectory(dir=out, prefix=".export-") as staging:
+        stage = Path(staging)
+        script_model(model).save(str(stage / MODEL_FILE))
+        if program:
+            export_program(model, stage)
+            manifest["program_file"] = PROGRAM_FILE
+        if onnx:
+            export_onnx(model, stage)
+            manifest["onnx_file"] = ONNX_FILE
+        for file in stage.iterdir():
+            os.replace(file, out / file.name)
+    for name, written in ((PROGRAM_FILE, program), (ONNX_FILE, onnx)):
+        if not written:  # a form of an earlier export would not be this model
+            (out / name).unlink(missing_ok=True)
     _write_manifest(out, manifest)
     return out
 
@@ -162,8 +181,9 @@ def refresh_manifest(out_dir: str | Path) -> Path:
     check_same_outputs(run_probe(module, probe), run_probe(model, probe))
     manifest = build_manifest(model, old.get("training_summary"), old.get("metrics"))
     manifest["torch_version"] = old.get("torch_version", manifest["torch_version"])
-    if "program_file" in old:
-        manifest["program_file"] = old["program_file"]
+    for key in ("program_file", "onnx_file"):
+        if key in old:
+            manifest[key] = old[key]
     _write_manifest(out, manifest)
     return out
 
@@ -171,10 +191,13 @@ def refresh_manifest(out_dir: str | Path) -> Path:
 def _write_manifest(out: Path, manifest: dict[str, Any]) -> None:
     """Record the hashes of the model files, then write the manifest: last, so that a
     directory with a manifest always has the model it describes."""
+    from citf_core.model.onnx_program import ONNX_FILE
     from citf_core.model.program import PROGRAM_FILE
 
     manifest[MODEL_HASH_KEY] = file_sha256(out / MODEL_FILE)
     if manifest.get("program_file") == PROGRAM_FILE:
         manifest[PROGRAM_HASH_KEY] = file_sha256(out / PROGRAM_FILE)
+    if manifest.get("onnx_file") == ONNX_FILE:
+        manifest[ONNX_HASH_KEY] = file_sha256(out / ONNX_FILE)
     with atomic_path(out / MANIFEST_FILE) as partial:
         partial.write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")

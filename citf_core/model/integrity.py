@@ -26,6 +26,7 @@ from citf_core.scene import SceneBatch
 
 MODEL_HASH_KEY = "model_sha256"
 PROGRAM_HASH_KEY = "program_sha256"
+ONNX_HASH_KEY = "onnx_sha256"
 OUTPUT_SIGNATURE_KEY = "output_signature"
 REFRESH_HINT = "export it again (or citf export --refresh-manifest --out DIR)"
 # eager and TorchScript kernels round differently; a model of another config is far off

@@ -32,6 +32,7 @@ from citf_core.model.export import (
 from citf_core.model.inputs import predict, wants_scene
 from citf_core.model.integrity import (
     MODEL_HASH_KEY,
+    ONNX_HASH_KEY,
     PROGRAM_HASH_KEY,
     check_file_hash,
     check_grid,
@@ -49,6 +50,7 @@ from citf_core.scene import SceneBatch
 if TYPE_CHECKING:
     from citf_core.sampling.config import SamplerConfig
 
+RUNTIMES = ("torchscript", "export", "onnx")
 _REQUIRED = (
     "format_version",
     "model_kind",
@@ -64,11 +66,12 @@ _REQUIRED = (
 
 @dataclass(frozen=True)
 class ExportedModel:
-    """A loaded TorchScript model and its manifest."""
+    """A loaded model and its manifest; ``runtime`` says what runs it (:data:`RUNTIMES`)."""
 
     module: torch.jit.ScriptModule
     manifest: dict[str, Any]
     path: Path
+    runtime: str = "torchscript"
 
     @property
     def history_steps(self) -> int:
@@ -100,8 +103,8 @@ class ExportedModel:
         """The same model running chunks of each batch's targets in ``parts`` parallel
         TorchScript tasks (see :mod:`citf_core.model.parallel`: row chunks of windows, or
         target chunks of a scene, each task encoding all its vehicles); ``parts = 1``
-        returns self."""
-        if parts == 1:
+        returns self, as does a model of another runtime (ONNX Runtime has its own pool)."""
+        if parts == 1 or self.runtime != "torchscript":
             return self
         from citf_core.model.parallel import row_split, scene_split
 
@@ -218,27 +221,39 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
 
 
 def load_exported(
-    path: str | Path, feature_config: FeatureConfig | None = None, runtime: str = "torchscript"
+    path: str | Path,
+    feature_config: FeatureConfig | None = None,
+    runtime: str = "torchscript",
+    threads: int | None = None,
 ) -> ExportedModel:
-    """Load ``path/model.ts`` (runtime "torchscript") or ``path/model.pt2`` ("export", see
-    :mod:`citf_core.model.program`) after checking ``path/manifest.json`` against the
-    running code (and against ``feature_config`` when given; see the module docstring)."""
-    if runtime not in ("torchscript", "export"):
-        raise ValueError(f"runtime must be 'torchscript' or 'export', got {runtime!r}")
+    """Load ``path/model.ts`` (runtime "torchscript"), ``path/model.pt2`` ("export", see
+    :mod:`citf_core.model.program`) or ``path/model.onnx`` ("onnx", see
+    :mod:`citf_core.model.onnx_program`) after checking ``path/manifest.json`` against the
+    running code (and against ``feature_config`` when given; see the module docstring).
+    Runtime "auto" is "onnx" where the manifest names a ``model.onnx``, else "torchscript".
+    ``threads``: ONNX Runtime's intra-op threads (torch's thread count by default)."""
+    if runtime not in (*RUNTIMES, "auto"):
+        raise ValueError(f"runtime must be one of auto, {', '.join(RUNTIMES)}, got {runtime!r}")
     root = Path(path)
     if not root.is_dir():
         raise ValueError(f"exported model directory not found: {root}")
     manifest = read_manifest(root)
     check_compatible(manifest, feature_config)
+    if runtime == "auto":
+        runtime = "onnx" if "onnx_file" in manifest else "torchscript"
     if runtime == "export":
         return _load_program(root, manifest)
+    if runtime == "onnx" and manifest.get("input_form", "windows") != "scene":
+        raise ValueError(f"{root}: runtime 'onnx' runs scene-centric models only")
     model_file = root / MODEL_FILE
     if not model_file.is_file():
         raise ValueError(f"{root}: no {MODEL_FILE}")
     check_file_hash(manifest, MODEL_HASH_KEY, model_file)
     module = load_script(model_file)
     _check_form(manifest, module, model_file)
-    verify_model(module, manifest)
+    scripted = verify_model(module, manifest)
+    if runtime == "onnx":
+        return _load_onnx(root, manifest, threads, scripted)
     return ExportedModel(module=module, manifest=manifest, path=root)
 
 
@@ -253,15 +268,17 @@ def load_script(model_file: Path) -> torch.jit.ScriptModule:
     return module.eval()
 
 
-def verify_model(module: torch.nn.Module, manifest: dict[str, Any]) -> None:
+def verify_model(module: torch.nn.Module, manifest: dict[str, Any]) -> Prediction:
     """ValueError unless ``module`` is the model ``manifest`` records: rebuilt from the
     manifest's kind, config and statistics with the module's weights, it gives the module's
-    outputs on a synthetic input, and those have the manifest's shapes."""
+    outputs on a synthetic input (:func:`manifest_probe`), and those have the manifest's
+    shapes. Returns the module's outputs on that input."""
     probe = manifest_probe(manifest, wants_scene(module))
     scripted = run_probe(module, probe)
     check_outputs(scripted, manifest, probe.size)
     eager = run_probe(rebuild_from_manifest(manifest, module), probe)
     check_same_outputs(scripted, eager)
+    return scripted
 
 
 def manifest_probe(manifest: dict[str, Any], scene: bool) -> Batch | SceneBatch:
@@ -280,10 +297,26 @@ def _load_program(root: Path, manifest: dict[str, Any]) -> ExportedModel:
         check_file_hash(manifest, PROGRAM_HASH_KEY, file)
     form = manifest.get("input_form", "windows")
     program = load_program(root, form, int(manifest["history_steps"]))
-    exported = ExportedModel(module=program, manifest=manifest, path=root)  # type: ignore[arg-type]
+    exported = ExportedModel(program, manifest, root, "export")  # type: ignore[arg-type]
     probe = manifest_probe(manifest, exported.scene)
     check_outputs(run_probe(program, probe), manifest, probe.size)
     return exported
+
+
+def _load_onnx(
+    root: Path, manifest: dict[str, Any], threads: int | None, scripted: Prediction
+) -> ExportedModel:
+    """The ONNX graph beside the manifest, its hash checked, whose outputs on the probe must
+    be ``scripted``, those of the checked TorchScript model beside it."""
+    from citf_core.model.onnx_program import ONNX_FILE, load_onnx
+
+    file = root / ONNX_FILE
+    if file.is_file():
+        check_file_hash(manifest, ONNX_HASH_KEY, file)
+    graph = load_onnx(root, int(manifest["history_steps"]), threads)
+    probe = manifest_probe(manifest, scene=True)
+    check_same_outputs(run_probe(graph, probe), scripted)
+    return ExportedModel(graph, manifest, root, "onnx")  # type: ignore[arg-type]
 
 
 def _check_form(manifest: dict[str, Any], module: torch.nn.Module, model_file: Path) -> None:

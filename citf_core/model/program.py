@@ -4,9 +4,8 @@ TorchScript is deprecated in the torch versions this project pins; ``torch.expor
 its successor. The exported program holds the model's graph with dynamic batch sizes
 (targets B, and vehicles V for a scene). Data-dependent input checks cannot be part of
 such a graph, so the scene-centric model exports its ``predict_checked`` and
-:class:`ProgramModel` runs :func:`check_scene_inputs` in Python first. The service loads
-``model.ts`` (docs/model.md gives the measured reason); ``bench/scene.py --program``
-times both.
+:class:`ProgramModel` runs :func:`check_scene_inputs` in Python first. The service does not
+load it (docs/performance.md); ``bench/scene.py --program`` times it beside the others.
 """
 
 from __future__ import annotations
@@ -29,8 +28,8 @@ _MAX_ROWS = 1 << 16
 _FLAT_WEIGHTS = r"The tensor attributes .*_flat_weights"
 
 
-class _Traced(nn.Module):
-    """What is exported: the unchecked forward, outputs as a plain tuple."""
+class Traced(nn.Module):
+    """What is exported (here and as ONNX): the unchecked forward, outputs as a plain tuple."""
 
     def __init__(self, model: nn.Module) -> None:
         super().__init__()
@@ -47,7 +46,7 @@ class _Traced(nn.Module):
 Example = tuple[tuple[Tensor, ...], tuple[dict[int, Any], ...]]
 
 
-def _example(model: nn.Module, h: int) -> Example:
+def example_inputs(model: nn.Module, h: int) -> Example:
     """Example inputs of the model's form (h history steps) and their dynamic dimensions."""
     inputs: tuple[Tensor, ...]
     if wants_scene(model):
@@ -88,10 +87,10 @@ def export_program(model: nn.Module, out_dir: Path) -> Path:
     model.eval()
     try:
         history: Any = model.history_steps
-        inputs, dims = _example(model, int(history))
+        inputs, dims = example_inputs(model, int(history))
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=_FLAT_WEIGHTS, category=UserWarning)
-            program = torch.export.export(_Traced(model), inputs, dynamic_shapes=(dims,))
+            program = torch.export.export(Traced(model), inputs, dynamic_shapes=(dims,))
     finally:
         model.train(was_training)
     path = out_dir / PROGRAM_FILE

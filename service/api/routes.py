@@ -139,12 +139,13 @@ def delete_session(
 @router.get("/v1/model")
 def model_manifest(predictor: PredictorDep, tenant: TenantDep, keys: KeysDep) -> dict[str, Any]:
     """The exported model's manifest, without the training run's local paths, with the
-    name and version the service reports and its authentication mode."""
+    name and version the service reports, what runs it, and its authentication mode."""
     ident = predictor.identity
     manifest = public_manifest(predictor.model.manifest)
     return {
         "name": ident.name,
         "version": ident.version,
+        "runtime": predictor.model.runtime,
         "auth": auth_mode(keys),
         "manifest": manifest,
     }

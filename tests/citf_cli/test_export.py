@@ -53,6 +53,7 @@ def test_checkpoint_export_carries_summary_and_metrics(tmp_path: Path) -> None:
         (["export", "--untrained", "--kind", "gpt", "--out", "X"], "unknown --kind"),
         (["export", "--untrained", "--ablation", "Z", "--out", "X"], "unknown ablation"),
         (["export", "--untrained", "--seed", str(10**20), "--out", "X"], "--seed"),
+        (["export", "--untrained", "--onnx", "--out", "X"], "scene-centric model"),
     ],
 )
 def test_user_errors_are_one_line(argv: list[str], message: str, tmp_path: Path, capsys) -> None:

@@ -59,3 +59,16 @@ def test_a_port_in_use_is_a_one_line_error(tmp_path: Path, capsys) -> None:
     assert err.count("\n") == 0 and f"cannot listen on 127.0.0.1:{port}" in err, err
     assert main(["serve", "--model", str(out), "--host", "no such host"]) == 2
     assert "cannot listen on no such host" in capsys.readouterr().err
+
+
+def test_a_runtime_the_export_lacks_is_a_one_line_error(
+    tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = export_model(build_model("citf-scene"), tmp_path / "m")
+    monkeypatch.setenv("CITF_RUNTIME", "onnx")
+    assert main(["serve", "--model", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no model.onnx (export with --onnx)" in err
+    monkeypatch.setenv("CITF_RUNTIME", "tflite")
+    assert main(["serve", "--model", str(out)]) == 2
+    assert "CITF_RUNTIME" in capsys.readouterr().err

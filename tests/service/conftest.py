@@ -26,12 +26,14 @@ def model_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def scene_model_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("models") / "citf-scene-untrained"
-    assert main(["export", "--untrained", "--kind", "citf-scene", "--out", str(out)]) == 0
+    argv = ["export", "--untrained", "--kind", "citf-scene", "--onnx", "--out", str(out)]
+    assert main(argv) == 0
     return out
 
 
 @pytest.fixture(scope="session")
 def scene_model(scene_model_dir: Path) -> ExportedModel:
+    """The TorchScript form (the export also has model.onnx: see test_onnx_runtime)."""
     torch.set_num_threads(1)
     return load_exported(scene_model_dir)
 

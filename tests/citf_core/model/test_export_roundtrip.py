@@ -286,7 +286,7 @@ def test_a_program_is_loaded_only_where_it_was_exported(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"no model\.pt2"):
         load_exported(out, runtime="export")
     with pytest.raises(ValueError, match="runtime must be"):
-        load_exported(out, runtime="onnx")
+        load_exported(out, runtime="tflite")
 
 
 def test_a_record_from_an_older_config_is_refused_not_guessed() -> None:

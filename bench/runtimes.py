@@ -1,0 +1,119 @@
+"""The scene model's forward in each runtime as the service configures it, interleaved.
+
+    .venv/bin/python bench/runtimes.py [--model models/citf-default]
+                                       [--samples data/cv/us101] [--scenes 1 4 16]
+                                       [--repeats 40] [--profile]
+
+On S real frames of 30-40 vehicles (every target of each frame), one call of each per
+round: TorchScript on one intra-op thread, whole and in two parallel parts (the
+service's ``CITF_INFERENCE_PARTS=2``), and ONNX Runtime (the export's ``model.onnx``) on
+one thread and on two, with its threads spinning between operators (the loader's
+setting) and sleeping. Prints the median ms of each. The model must have been exported
+with ``--onnx``. ``--profile`` also prints ONNX Runtime's time by operator type for one
+frame on two threads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+from collections import Counter
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from scene import _time, dense_frames  # the bench folder is not a package
+
+from citf_core.model import load_exported
+from citf_core.model.inputs import predict
+from citf_core.model.onnx_program import ONNX_FILE, OnnxModel, session_options
+from citf_core.runtime import flush_subnormals
+from citf_core.sampling.shards import load_all_splits
+from citf_core.scene import SceneBatch
+
+
+def onnx_form(model_dir: Path, threads: int, spin: bool, history_steps: int) -> OnnxModel:
+    """model.onnx in a session of ``threads`` intra-op threads, spinning or not."""
+    import onnxruntime
+
+    options = session_options(threads)
+    options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
+    file = str(model_dir / ONNX_FILE)
+    session = onnxruntime.InferenceSession(file, options, providers=["CPUExecutionProvider"])
+    return OnnxModel(session, history_steps)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", type=Path, default=Path("models/citf-default"))
+    parser.add_argument("--samples", type=Path, default=Path("data/cv/us101"))
+    parser.add_argument("--scenes", type=int, nargs="+", default=[1, 4, 16])
+    parser.add_argument("--repeats", type=int, default=40)
+    parser.add_argument("--profile", action="store_true")
+    args = parser.parse_args()
+    torch.set_num_threads(1)  # the service's CITF_TORCH_THREADS
+    flush_subnormals()
+    samples = load_all_splits(args.samples)
+    frames = dense_frames(samples)
+    scripted = load_exported(args.model)
+    h = scripted.history_steps
+    forms: dict[str, torch.nn.Module] = {
+        "TorchScript, 1 thread": scripted.module,
+        "TorchScript, 2 parts": scripted.split_rows(2).module,
+        "ONNX Runtime, 1 thread": onnx_form(args.model, 1, True, h),
+        "ONNX Runtime, 2 threads spinning": onnx_form(args.model, 2, True, h),
+        "ONNX Runtime, 2 threads sleeping": onnx_form(args.model, 2, False, h),
+    }
+    print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
+    print("| frames | targets | " + " | ".join(f"{k} ms" for k in forms) + " |")
+    print("|---:|---:|" + "---:|" * len(forms))
+    for count in args.scenes:
+        batch = samples.scene_batch(torch.cat(frames[:count]))
+        calls = {k: functools.partial(predict, m, batch) for k, m in forms.items()}
+        with torch.no_grad():
+            ms = _time(calls, args.repeats)
+        cells = " | ".join(f"{ms[k]:.2f}" for k in forms)
+        print(f"| {count} | {batch.size} | {cells} |", flush=True)
+    if args.profile:
+        _profile(args.model, samples.scene_batch(frames[0]), h)
+
+
+def _profile(model_dir: Path, batch: SceneBatch, history_steps: int, runs: int = 50) -> None:
+    """ONNX Runtime's own profile of ``runs`` forwards: share of the operators' time and
+    calls per forward, by operator type."""
+    import json
+    import os
+    import tempfile
+
+    import onnxruntime
+
+    options = session_options(2)
+    options.enable_profiling = True
+    options.profile_file_prefix = str(Path(tempfile.mkdtemp()) / "ort")
+    file = str(model_dir / ONNX_FILE)
+    session = onnxruntime.InferenceSession(file, options, providers=["CPUExecutionProvider"])
+    form = OnnxModel(session, history_steps)
+    with torch.no_grad():
+        for _ in range(runs):
+            predict(form, batch)
+    trace = session.end_profiling()
+    events = json.loads(Path(trace).read_text())
+    os.remove(trace)
+    us: Counter[str] = Counter()
+    calls: Counter[str] = Counter()
+    for e in events:
+        if e.get("cat") == "Node" and e["name"].endswith("_kernel_time"):
+            us[e["args"]["op_name"]] += e["dur"]
+            calls[e["args"]["op_name"]] += 1
+    total = sum(us.values())
+    print(f"\nONNX Runtime, {batch.size} targets, 2 threads: {total / runs / 1e3:.2f} ms of "
+          f"operators and {sum(calls.values()) / runs:.0f} calls per forward\n")  # fmt: skip
+    print("| operator | share | calls per forward |\n|---|---:|---:|")
+    for op, t in us.most_common(12):
+        print(f"| {op} | {100 * t / total:.1f} % | {calls[op] / runs:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
