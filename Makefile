@@ -39,17 +39,22 @@ clean:
 
 # The shipped default model (about 1.6 h after make cv-aug-data on the 2-core CPU machine:
 # the five folds, whose held-out metrics the manifest records, then the final run): the
-# recipe that the cross-validation chose (configs/cv/citf-scene-real-aug-8ep.json: the
-# scene-centric CITF on both domains' real scenes with their mirrored, smoothed and thinned
-# copies, 8 epochs; docs/default-model.md), trained on every fold, its last checkpoint
-# exported with the recipe's held-out metrics (the final run has no held-out data of its
+# recipe that the cross-validation chose (configs/cv/ablation/citf-scene-real-aug-8ep-C.json:
+# the scene-centric CITF reading absolute pair features, the paper's Model C, on both
+# domains' real scenes with their mirrored, smoothed and thinned copies, 8 epochs;
+# docs/default-model.md), trained on every fold, its last checkpoint exported (TorchScript
+# and ONNX) with the recipe's held-out metrics (the final run has no held-out data of its
 # own). Finished folds are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/citf-scene-real-aug-8ep.json
-DEFAULT_RUN := $(RUNS)/cv/citf-scene-real-aug-8ep
+DEFAULT_RECIPE := configs/cv/ablation/citf-scene-real-aug-8ep-C.json
+DEFAULT_RUN := $(RUNS)/cv/ablation-aug8-C-5folds
 DEFAULT_PROTOCOL := configs/cv/protocol-aug.json
+# The paper's full model (its Model F) under the same recipe, shipped before Model C: the
+# ablation and the missing-frame experiments are read against it.
+PAPER_F_RECIPE := configs/cv/citf-scene-real-aug-8ep.json
+PAPER_F_RUN := $(RUNS)/cv/citf-scene-real-aug-8ep
 
 .PHONY: default-model train-default us101-split-data
 default-model: cv-aug-data
@@ -62,7 +67,7 @@ train-default: setup
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
-		--cv-report $(DEFAULT_RUN)/cv.json
+		--onnx --cv-report $(DEFAULT_RUN)/cv.json
 	$(MAKE) shipped-quality
 
 # docs/figures/live-view.png, taken by the live view's browser test (needs chromium).
@@ -86,11 +91,12 @@ us101-split-data: setup
 		--split-by recording --group-regex 'US101-(\d+)_' --val-groups $(VAL_GROUPS) --test-groups 15,16 \
 		--no-progress
 
-# The paper's ablation (Models A-E; F is the shipped recipe itself) and its 25 %-data
-# experiment under the protocol: the shipped recipe with one change each (and with another
-# seed, the run-to-run spread they are read against), folds 1 and 3 (about 1.5 h on the 2
-# cores), beside the shipped recipe's and CV's runs on those folds (scored again, minutes).
-ABLATIONS := A B C D E 25pct seed1
+# The paper's ablation (Models A-E against F, the paper's full model under the recipe) and
+# its 25 %-data experiment under the protocol: F's recipe with one change each (and with
+# another seed, the run-to-run spread they are read against, and Model C at that seed),
+# folds 1 and 3 (about 1.7 h on the 2 cores), beside F's, the LSTM's and CV's runs on
+# those folds (scored again, minutes).
+ABLATIONS := A B C D E 25pct seed1 C-seed1
 .PHONY: cv-ablations cv-missing
 cv-ablations: cv-aug-data
 	for v in $(ABLATIONS); do \
@@ -98,22 +104,24 @@ cv-ablations: cv-aug-data
 			--recipe configs/cv/ablation/citf-scene-real-aug-8ep-$$v.json \
 			--out $(RUNS)/cv/ablation-aug8-$$v --run-folds 1,3 --jobs 2 || exit 1; \
 	done
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RUN) \
-		--out $(DEFAULT_RUN)-folds13 --run-folds 1,3
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(PAPER_F_RUN) \
+		--out $(PAPER_F_RUN)-folds13 --run-folds 1,3
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(RUNS)/cv/lstm-real-aug-8ep \
+		--out $(RUNS)/cv/lstm-real-aug-8ep-folds13 --run-folds 1,3
 	$(CV) --recipe cv --out $(RUNS)/cv/cv-folds13 --run-folds 1,3
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
-# protocol: the shipped recipe's fold models scored again on them (minutes each; CV reads
-# only the current step, which no set drops, so its row is the same).
+# protocol: F's and the shipped recipe's fold models scored again on them (minutes each;
+# CV reads only the current step, which no set drops, so its row is the same).
 cv-missing: setup
-	for k in 3 5 8; do \
-		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RUN) \
-			--out $(DEFAULT_RUN)-drop$$k --drop-frames $$k || exit 1; \
-	done
+	for run in $(PAPER_F_RUN) $(DEFAULT_RUN); do for k in 3 5 8; do \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $$run \
+			--out $$run-drop$$k --drop-frames $$k || exit 1; \
+	done; done
 
 # The runs docs/results.md and docs/default-model.md show, then the pages: the physics
-# baselines, the default recipe's folds and final model (make train-default), the recipes
-# judged beside it, the LSTM with the same recipe (folds 1 and 3), the ablations and the
+# baselines, the default recipe's folds and final model (make train-default), F's folds
+# and the recipes judged beside them, the LSTM with the same recipe, the ablations and the
 # missing-data scores. The earlier recipes of results.md's last sections (make
 # cv-baselines cv-scene, and configs/cv/citf-scene-*.json) are quoted there as they were
 # measured; their runs are not needed to build the page.
@@ -121,12 +129,14 @@ cv-missing: setup
 results: cv-data cv-aug-data
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
 	$(MAKE) train-default
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(PAPER_F_RECIPE) \
+		--out $(PAPER_F_RUN) --jobs 2
 	$(CV) --recipe configs/cv/citf-scene-real-mirror-8ep.json \
 		--out $(RUNS)/cv/citf-scene-real-mirror-8ep --jobs 2
 	$(CV) --recipe configs/cv/citf-scene-real-mirror-14ep.json \
 		--out $(RUNS)/cv/citf-scene-real-mirror-14ep --jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/lstm-real-aug-8ep.json \
-		--out $(RUNS)/cv/lstm-real-aug-8ep --run-folds 1,3 --jobs 2
+		--out $(RUNS)/cv/lstm-real-aug-8ep --jobs 2
 	$(MAKE) cv-ablations cv-missing
 	$(BIN)/citf report --spec docs/results.spec.json
 	$(BIN)/citf report --spec docs/default-model.spec.json --out docs/default-model.md \

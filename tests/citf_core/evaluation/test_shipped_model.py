@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 
 from citf_core.evaluation.data import load_eval_samples
-from citf_core.evaluation.run import evaluate_model, load_any_model
+from citf_core.evaluation.run import LoadedModel, evaluate_model, load_any_model
+from citf_core.model import load_exported
 
 ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = ROOT / "models" / "citf-default"
@@ -45,9 +46,10 @@ def scene_paths() -> list[Path]:
     return paths
 
 
-def score(spec: str, paths: list[Path]) -> dict:
-    """citf evaluate's metrics of ``spec`` on ``paths``, one scene file at a time."""
-    model = load_any_model(spec)
+def score(spec: str | LoadedModel, paths: list[Path]) -> dict:
+    """citf evaluate's metrics of ``spec`` (or a loaded model) on ``paths``, one scene
+    file at a time."""
+    model = load_any_model(spec) if isinstance(spec, str) else spec
     results = {}
     for path in paths:
         samples, _ = load_eval_samples(
@@ -85,6 +87,23 @@ def test_the_shipped_model_gives_its_recorded_numbers(measured: dict) -> None:
         for h, value in rec["model"]["rmse_m"].items():
             if value is not None and math.isfinite(value):  # no point at 5 s: NaN
                 assert got["rmse_m"][h] == pytest.approx(value, rel=REL_TOL), (name, h)
+
+
+def test_the_runtime_the_service_takes_scores_as_the_torchscript_does(measured: dict) -> None:
+    """The service runs model.onnx where the export has it (CITF_RUNTIME=auto), so the
+    shipped export has it and it must give model.ts's numbers on the same windows."""
+    manifest = json.loads((SHIPPED / "manifest.json").read_text())
+    assert manifest.get("onnx_file") == "model.onnx", "export the shipped model with --onnx"
+    exported = load_exported(SHIPPED, runtime="auto", threads=1)  # the CI's cores are shared
+    assert exported.runtime == "onnx"
+    loaded = LoadedModel(exported.module, SHIPPED.name, exported.sampler, exported.features)
+    for name, got in score(loaded, scene_paths()).items():
+        ref = measured[name]["model"]
+        assert got["samples"] == ref["samples"], name
+        assert got["ade_m"] == pytest.approx(ref["ade_m"], rel=1e-4), name
+        for h, value in ref["rmse_m"].items():
+            if value is not None and math.isfinite(value):
+                assert got["rmse_m"][h] == pytest.approx(value, rel=1e-4), (name, h)
 
 
 def test_the_shipped_model_beats_constant_velocity_on_these_scenes(measured: dict) -> None:
