@@ -4,11 +4,16 @@
                                        [--samples data/cv/us101] [--scenes 1 4 16]
                                        [--repeats 40] [--profile]
 
-On S real frames of 30-40 vehicles (every target of each frame), one call of each per
-round: TorchScript on one intra-op thread, whole and in two parallel parts (the
-service's ``CITF_INFERENCE_PARTS=2``), and ONNX Runtime (the export's ``model.onnx``) on
-one thread and on two, with its threads spinning between operators (the loader's
-setting) and sleeping. Prints the median ms of each. The model must have been exported
+On S real frames of 30-40 vehicles (every target of each frame), in rounds of a block
+of calls of each form (the first calls of a block untimed, so that one form's spinning
+threads do not slow the next form's timed calls): TorchScript on one intra-op thread,
+whole and in two parallel parts, and ONNX Runtime (the export's ``model.onnx``) on one
+thread, on two (threads spinning between operators, the loader's setting, and
+sleeping), and in two parts as the service runs it (``CITF_INFERENCE_PARTS=2``,
+:mod:`citf_core.model.onnx_parallel`: frames on two single-thread sessions in parallel,
+one frame on two threads). Frames side by side
+are separate scenes, as the service's micro-batch of sessions. Prints the median ms of
+each. The model must have been exported
 with ``--onnx``. ``--profile`` also prints ONNX Runtime's time by operator type for one
 frame on two threads.
 """
@@ -17,21 +22,24 @@ from __future__ import annotations
 
 import argparse
 import functools
+import statistics
 import sys
+import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from scene import _time, dense_frames  # the bench folder is not a package
+from scene import dense_frames  # the bench folder is not a package
 
 from citf_core.model import load_exported
 from citf_core.model.inputs import predict
 from citf_core.model.onnx_program import ONNX_FILE, OnnxModel, session_options
 from citf_core.runtime import flush_subnormals
 from citf_core.sampling.shards import load_all_splits
-from citf_core.scene import SceneBatch
+from citf_core.scene import SceneBatch, concat_scenes
 
 
 def onnx_form(model_dir: Path, threads: int, spin: bool, history_steps: int) -> OnnxModel:
@@ -65,19 +73,39 @@ def main() -> None:
         "ONNX Runtime, 1 thread": onnx_form(args.model, 1, True, h),
         "ONNX Runtime, 2 threads spinning": onnx_form(args.model, 2, True, h),
         "ONNX Runtime, 2 threads sleeping": onnx_form(args.model, 2, False, h),
+        "ONNX Runtime, 2 parts": load_exported(args.model, runtime="onnx", threads=1)
+        .split_rows(2)
+        .module,
     }
     print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
     print("| frames | targets | " + " | ".join(f"{k} ms" for k in forms) + " |")
     print("|---:|---:|" + "---:|" * len(forms))
     for count in args.scenes:
-        batch = samples.scene_batch(torch.cat(frames[:count]))
+        batch = concat_scenes([samples.scene_batch(f) for f in frames[:count]])
         calls = {k: functools.partial(predict, m, batch) for k, m in forms.items()}
         with torch.no_grad():
-            ms = _time(calls, args.repeats)
+            ms = _time_blocks(calls, args.repeats)
         cells = " | ".join(f"{ms[k]:.2f}" for k in forms)
         print(f"| {count} | {batch.size} | {cells} |", flush=True)
     if args.profile:
         _profile(args.model, samples.scene_batch(frames[0]), h)
+
+
+def _time_blocks(
+    fns: dict[str, Callable[[], object]], repeats: int, block: int = 5, untimed: int = 2
+) -> dict[str, float]:
+    """Median ms of each callable over ``repeats`` timed calls, in rounds of ``untimed``
+    calls then ``block`` timed calls of each in turn."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(max(1, repeats // block)):
+        for name, fn in fns.items():
+            for _ in range(untimed):
+                fn()
+            for _ in range(block):
+                start = time.perf_counter()
+                fn()
+                times[name].append(1e3 * (time.perf_counter() - start))
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def _profile(model_dir: Path, batch: SceneBatch, history_steps: int, runs: int = 50) -> None:

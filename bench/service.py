@@ -3,14 +3,16 @@
     .venv/bin/python bench/service.py [--model DIR] [--sessions 1 4 16] [--seconds 6]
                                       [--parts 1 2] [--clients raw httpx]
                                       [--reads timing whole]
-                                      [--runtimes torchscript onnx]
+                                      [--runtimes torchscript onnx] [--threads 1 2]
 
 Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
 a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
 p50/p90/p99 of the client-side latency and of the server's feature and model times from
 the same requests (``timing`` of the response) as a markdown table, once per
-``CITF_INFERENCE_PARTS`` value and ``CITF_RUNTIME`` (a fresh server each; 1 = each batch in
-one piece is the reference; a runtime the export lacks is skipped). Of each answer the
+``CITF_INFERENCE_PARTS`` value, ``CITF_TORCH_THREADS`` value (``--threads``: intra-op
+threads, of each ONNX Runtime session under runtime onnx) and ``CITF_RUNTIME`` (a fresh
+server each; 1 = each batch in one piece is the reference; a runtime the export lacks is
+skipped). Of each answer the
 client reads only the ``timing`` at its end, outside the timed span (the first measured
 answer of each session is parsed whole and checked);
 ``--reads whole`` parses every answer, the reference for what parsing costs a client
@@ -149,6 +151,7 @@ def main() -> None:
         "--runtimes", nargs="+", default=["torchscript"], choices=["torchscript", "onnx"],
         help="CITF_RUNTIME: onnx needs the export's model.onnx",
     )  # fmt: skip
+    p.add_argument("--threads", type=int, nargs="+", default=[1], help="CITF_TORCH_THREADS")
     args = p.parse_args()
     model = args.model
     if not (model / "manifest.json").is_file():
@@ -158,43 +161,45 @@ def main() -> None:
             check=True,
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
-    print("| runtime | client | reads | parts | sessions | requests | refused (503) "
+    print("| runtime | threads | client | reads | parts | sessions | requests | refused (503) "
           "| e2e p50 / p90 / p99 ms "
           "| e2e p50 ms at ticks / between | features p50 / p99 ms "
           "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     onnx = (model / "model.onnx").is_file()
     for parts in args.parts:
-        for runtime in args.runtimes:
-            if runtime == "onnx" and not onnx:
-                print(f"{model} has no model.onnx: runtime onnx skipped")
-                continue
-            bench_server(
-                model, parts, runtime, args.sessions, args.seconds, args.clients, args.reads
-            )
+        for threads in args.threads:
+            for runtime in args.runtimes:
+                if runtime == "onnx" and not onnx:
+                    print(f"{model} has no model.onnx: runtime onnx skipped")
+                    continue
+                config = (parts, threads, runtime)
+                bench_server(model, config, args.sessions, args.seconds, args.clients, args.reads)
 
 
 def bench_server(
     model: Path,
-    parts: int,
-    runtime: str,
+    config: tuple[int, int, str],
     sessions: list[int],
     seconds: float,
     clients: list[str],
     reads: list[str],
 ) -> None:
-    """One fresh server with CITF_INFERENCE_PARTS=parts and CITF_RUNTIME=runtime; a row per
-    client, way of reading the answers and session count."""
+    """One fresh server with ``config`` = (CITF_INFERENCE_PARTS, CITF_TORCH_THREADS,
+    CITF_RUNTIME); a row per client, way of reading the answers and session count."""
+    parts, threads, runtime = config
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = serve(model, port, inference_parts=str(parts), runtime=runtime)
+    proc = serve(
+        model, port, inference_parts=str(parts), torch_threads=str(threads), runtime=runtime
+    )
     try:
         for client in clients:
             for read in reads:
                 for n in sessions:
                     rows = asyncio.run(measure(port, n, seconds, client, read == "whole"))
-                    head = f"| {runtime} | {client} | {read} | {parts} | {n} | "
+                    head = f"| {runtime} | {threads} | {client} | {read} | {parts} | {n} | "
                     print(head + _row(rows), flush=True)
     finally:
         proc.terminate()

@@ -116,9 +116,10 @@ OPEN_MODE_WARNING = (
 
 def load_service_model(settings: ServiceSettings) -> ExportedModel:
     """The model of ``settings.model_path`` in the settings' runtime (ValueError as
-    :func:`load_exported`); in ONNX Runtime a forward runs on ``inference_parts`` threads."""
+    :func:`load_exported`); in ONNX Runtime on ``torch_threads`` intra-op threads per
+    session (``split_rows`` then makes ``inference_parts`` sessions)."""
     return load_exported(
-        settings.model_path, runtime=settings.runtime, threads=settings.inference_parts
+        settings.model_path, runtime=settings.runtime, threads=settings.torch_threads
     )
 
 

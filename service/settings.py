@@ -37,8 +37,10 @@ class ServiceSettings(BaseSettings):
     retry_after_s: int = Field(1, ge=1)
     torch_threads: int = Field(1, ge=1, le=256)
     # Row chunks of a batch run as parallel TorchScript tasks (inter-op, one join per
-    # forward); 1 runs each batch in one piece. Under runtime "onnx": the intra-op threads
-    # of ONNX Runtime's pool instead. See docs/performance.md.
+    # forward); 1 runs each batch in one piece. Under runtime "onnx": a batch of several
+    # sessions' scenes runs as this many groups of scenes on single-thread sessions in
+    # parallel, one scene on a session of this many intra-op threads. See
+    # docs/performance.md.
     inference_parts: int = Field(2, ge=1, le=64)
     # What runs the model: "onnx" (model.onnx in ONNX Runtime: citf export --onnx),
     # "torchscript" (model.ts), or "auto": onnx where the export has it (the faster one,

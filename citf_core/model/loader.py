@@ -68,7 +68,7 @@ _REQUIRED = (
 class ExportedModel:
     """A loaded model and its manifest; ``runtime`` says what runs it (:data:`RUNTIMES`)."""
 
-    module: torch.jit.ScriptModule
+    module: torch.nn.Module  # ScriptModule, or the wrapper of another runtime
     manifest: dict[str, Any]
     path: Path
     runtime: str = "torchscript"
@@ -102,14 +102,30 @@ class ExportedModel:
     def split_rows(self, parts: int, min_rows: int = 4) -> ExportedModel:
         """The same model running chunks of each batch's targets in ``parts`` parallel
         TorchScript tasks (see :mod:`citf_core.model.parallel`: row chunks of windows, or
-        target chunks of a scene, each task encoding all its vehicles); ``parts = 1``
-        returns self, as does a model of another runtime (ONNX Runtime has its own pool)."""
-        if parts == 1 or self.runtime != "torchscript":
+        target chunks of a scene, each task encoding all its vehicles). In ONNX Runtime
+        (:mod:`citf_core.model.onnx_parallel`): a batch of several scenes as ``parts``
+        groups of them on single-thread sessions in parallel, one scene on a session of
+        ``parts`` intra-op threads. ``parts = 1`` returns self, as does the torch.export
+        form."""
+        if parts == 1 or self.runtime == "export":
             return self
+        if self.runtime == "onnx":
+            return replace(self, module=self._onnx_split(parts, min_rows))
         from citf_core.model.parallel import row_split, scene_split
 
         split = scene_split if self.scene else row_split
         return replace(self, module=split(self.module, parts, min_rows))
+
+    def _onnx_split(self, parts: int, min_rows: int) -> torch.nn.Module:
+        """Sessions of this export's model.onnx for :class:`OnnxSplit`, its hash checked
+        again (the file is read anew)."""
+        from citf_core.model.onnx_parallel import OnnxSplit
+        from citf_core.model.onnx_program import ONNX_FILE, load_onnx
+
+        check_file_hash(self.manifest, ONNX_HASH_KEY, self.path / ONNX_FILE)
+        h = self.history_steps
+        singles = [load_onnx(self.path, h, threads=1) for _ in range(parts)]
+        return OnnxSplit(load_onnx(self.path, h, threads=parts), singles, min_rows)
 
     @property
     def scene(self) -> bool:
@@ -297,7 +313,7 @@ def _load_program(root: Path, manifest: dict[str, Any]) -> ExportedModel:
         check_file_hash(manifest, PROGRAM_HASH_KEY, file)
     form = manifest.get("input_form", "windows")
     program = load_program(root, form, int(manifest["history_steps"]))
-    exported = ExportedModel(program, manifest, root, "export")  # type: ignore[arg-type]
+    exported = ExportedModel(program, manifest, root, "export")
     probe = manifest_probe(manifest, exported.scene)
     check_outputs(run_probe(program, probe), manifest, probe.size)
     return exported
@@ -316,7 +332,7 @@ def _load_onnx(
     graph = load_onnx(root, int(manifest["history_steps"]), threads)
     probe = manifest_probe(manifest, scene=True)
     check_same_outputs(run_probe(graph, probe), scripted)
-    return ExportedModel(graph, manifest, root, "onnx")  # type: ignore[arg-type]
+    return ExportedModel(graph, manifest, root, "onnx")
 
 
 def _check_form(manifest: dict[str, Any], module: torch.nn.Module, model_file: Path) -> None:

@@ -119,6 +119,10 @@ class OnnxModel(nn.Module):
             raise ValueError(f"model takes {len(self.input_names)} tensors, got {len(inputs)}")
         kin, saf, beh, mask, heading, neighbors, targets = inputs
         check_scene_inputs(kin, saf, beh, mask, heading, neighbors, targets, self.history_steps)
+        return self.run_unchecked(inputs)
+
+    def run_unchecked(self, inputs: tuple[Tensor, ...]) -> PredictionTensors:
+        """The graph on inputs already checked (:func:`check_scene_inputs`)."""
         pairs = zip(self.input_names, inputs, strict=True)
         feed = {name: t.detach().contiguous().numpy() for name, t in pairs}
         outputs: list[Any] = self.session.run(None, feed)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fastapi.testclient import TestClient
 
 from service.app import create_app
@@ -24,12 +25,15 @@ def _paths(client: TestClient, bodies: list[dict]) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
-def test_the_default_runtime_is_onnx_and_answers_as_torchscript(scene_model_dir: Path) -> None:
+@pytest.mark.parametrize("parts", [1, 2])
+def test_the_default_runtime_is_onnx_and_answers_as_torchscript(
+    scene_model_dir: Path, parts: int
+) -> None:
     bodies = [{**b, "kinematic_fallback": False} for b in stream_bodies("s")]
     answers = {}
     for runtime in ("auto", "torchscript"):
         settings = ServiceSettings(
-            model_path=scene_model_dir, warmup=False, runtime=runtime, inference_parts=1
+            model_path=scene_model_dir, warmup=False, runtime=runtime, inference_parts=parts
         )
         with TestClient(create_app(settings)) as client:
             assert client.get("/v1/model").json()["runtime"] == (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 import torch
@@ -67,3 +68,14 @@ def one_thread() -> Iterator[None]:
 def make_batch() -> MakeBatch:
     """The batch factory, as a fixture so tests need no import path tricks."""
     return random_batch
+
+
+@pytest.fixture(scope="session")
+def onnx_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An untrained scene-centric model exported with model.onnx (seed 0); tests that
+    change it work on a copy."""
+    from citf_core.model import build_model, export_model
+
+    torch.manual_seed(0)
+    out = tmp_path_factory.mktemp("onnx") / "scene"
+    return export_model(build_model("citf-scene").eval(), out, onnx=True)

@@ -20,13 +20,6 @@ from citf_core.scene import concat_scenes
 from tests.citf_core.model.test_scene_citf import TARGETS, highway
 
 
-@pytest.fixture(scope="module")
-def onnx_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    torch.manual_seed(0)
-    out = tmp_path_factory.mktemp("onnx") / "scene"
-    return export_model(build_model("citf-scene").eval(), out, onnx=True)
-
-
 def _close(a: object, b: object) -> bool:
     return all(
         torch.allclose(getattr(a, n), getattr(b, n), rtol=1e-4, atol=1e-4) for n in OUTPUT_FIELDS
