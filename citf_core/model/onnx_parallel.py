@@ -24,6 +24,7 @@ from torch import Tensor, nn
 from citf_core.model.inputs import check_scene_inputs
 from citf_core.model.onnx_program import OnnxModel
 from citf_core.model.prediction import PredictionTensors
+from citf_core.runtime import flush_subnormals
 
 # (vehicle rows lo:hi, positions in the batch's targets) of one part
 Part = tuple[slice, Tensor]
@@ -93,7 +94,10 @@ class OnnxSplit(nn.Module):
         self.min_rows = min_rows
         self.input_form = "scene"
         self.history_steps = whole.history_steps
-        self._pool = ThreadPoolExecutor(max(1, len(singles) - 1), "citf-onnx")
+        # subnormals flushed in the part threads as in the caller's (the inference thread)
+        self._pool = ThreadPoolExecutor(
+            max(1, len(singles) - 1), "citf-onnx", initializer=flush_subnormals
+        )
 
     def forward(self, *inputs: Tensor) -> PredictionTensors:
         if len(inputs) != 7:
