@@ -99,8 +99,6 @@ def session_options(threads: int) -> onnxruntime.SessionOptions:
     # spinning between operators keeps the pool's threads awake through a forward, which
     # made the service's forward faster (docs/performance.md)
     options.add_session_config_entry("session.intra_op.allow_spinning", "1")
-    # subnormals as zero in the pool's threads, as flush_subnormals does in the caller's
-    options.add_session_config_entry("session.set_denormal_as_zero", "1")
     options.log_severity_level = 3  # errors only: the optimiser's notes are not for users
     return options
 
