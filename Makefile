@@ -110,6 +110,25 @@ cv-ablations: cv-aug-data
 		--out $(RUNS)/cv/lstm-real-aug-8ep-folds13 --run-folds 1,3
 	$(CV) --recipe cv --out $(RUNS)/cv/cv-folds13 --run-folds 1,3
 
+# Screens of one change each to the shipped recipe (Model C), folds 1 and 3, each paired
+# with C's own folds 1 and 3 (trained again if cv-ablations has not: deterministic, the
+# same numbers): the maneuver heads reading the neighbours, 12 epochs instead of 8, the
+# I-80 car-following windows added to the training data (20-26 min each, about 1.7 h in
+# all on the 2 cores). docs/results.md gives what they found.
+SCREENS := maneuver-neighbours aug-12ep-C i80-C
+.PHONY: cv-screens
+cv-screens: cv-aug-data
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) \
+		--recipe configs/cv/ablation/citf-scene-real-aug-8ep-C.json \
+		--out $(RUNS)/cv/ablation-aug8-C --run-folds 1,3 --jobs 2
+	for s in $(SCREENS); do \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/screen/$$s.json \
+			--out $(RUNS)/cv/screen-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(RUNS)/cv/screen-$$s \
+			$(RUNS)/cv/ablation-aug8-C --run-folds 1,3 --out $(RUNS)/cv/screen-$$s-vs-C.json \
+			|| exit 1; \
+	done
+
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and the shipped recipe's fold models scored again on them (minutes each;
 # CV reads only the current step, which no set drops, so its row is the same).
