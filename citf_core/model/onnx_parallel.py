@@ -51,8 +51,8 @@ def vehicle_blocks(neighbors: Tensor) -> list[int]:
 
 def plan_parts(neighbors: Tensor, targets: Tensor, parts: int, min_rows: int) -> list[Part]:
     """At most ``parts`` parts of whole vehicle blocks, grouped by their targets' count,
-    where the batch has several blocks and at least ``min_rows`` targets per part; else
-    one part, the whole batch."""
+    where the batch has several blocks and ``min_rows`` targets for each of at least two
+    parts; else one part, the whole batch."""
     b, v = int(targets.shape[0]), int(neighbors.shape[0])
     parts = min(parts, b // min_rows)
     if parts > 1:
