@@ -118,14 +118,20 @@ class ExportedModel:
 
     def _onnx_split(self, parts: int, min_rows: int) -> torch.nn.Module:
         """Sessions of this export's model.onnx for :class:`OnnxSplit`, its hash checked
-        again (the file is read anew)."""
+        again (the file is read anew); the loaded session is one of them where its thread
+        count fits, rather than made twice."""
         from citf_core.model.onnx_parallel import OnnxSplit
-        from citf_core.model.onnx_program import ONNX_FILE, load_onnx
+        from citf_core.model.onnx_program import ONNX_FILE, OnnxModel, load_onnx
 
         check_file_hash(self.manifest, ONNX_HASH_KEY, self.path / ONNX_FILE)
         h = self.history_steps
-        singles = [load_onnx(self.path, h, threads=1) for _ in range(parts)]
-        return OnnxSplit(load_onnx(self.path, h, threads=parts), singles, min_rows)
+        loaded = self.module if isinstance(self.module, OnnxModel) else None
+        keep = loaded.threads if loaded is not None else 0
+        whole = loaded if loaded is not None and keep == parts else load_onnx(self.path, h, parts)
+        singles = [load_onnx(self.path, h, threads=1) for _ in range(parts - (keep == 1))]
+        if loaded is not None and keep == 1:
+            singles.insert(0, loaded)
+        return OnnxSplit(whole, singles, min_rows)
 
     @property
     def scene(self) -> bool:

@@ -107,12 +107,15 @@ class OnnxModel(nn.Module):
     """A loaded ``model.onnx`` with the forward of the model it was exported from: checks,
     then ONNX Runtime on the tensors' memory, then PredictionTensors."""
 
-    def __init__(self, session: onnxruntime.InferenceSession, history_steps: int) -> None:
+    def __init__(
+        self, session: onnxruntime.InferenceSession, history_steps: int, threads: int = 1
+    ) -> None:
         super().__init__()
         self.session = session
         self.input_names = [i.name for i in session.get_inputs()]
         self.input_form = "scene"
         self.history_steps = history_steps
+        self.threads = threads  # the session's intra-op threads
 
     def forward(self, *inputs: Tensor) -> PredictionTensors:
         if len(inputs) != len(self.input_names):
@@ -137,11 +140,12 @@ def load_onnx(path: Path, history_steps: int, threads: int | None = None) -> Onn
         raise ValueError(f"{path}: no {ONNX_FILE} (export with --onnx)")
     import onnxruntime
 
-    options = session_options(threads or torch.get_num_threads())
+    threads = threads or torch.get_num_threads()
+    options = session_options(threads)
     try:
         session = onnxruntime.InferenceSession(
             str(file), options, providers=["CPUExecutionProvider"]
         )
     except Exception as exc:  # onnxruntime raises its own types for a corrupt graph
         raise ValueError(f"{file}: cannot load the ONNX model: {exc}") from exc
-    return OnnxModel(session, history_steps)
+    return OnnxModel(session, history_steps, threads)

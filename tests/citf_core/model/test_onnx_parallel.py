@@ -63,6 +63,7 @@ def test_parts_answer_what_one_session_answers(onnx_dir: Path) -> None:
     one = load_exported(onnx_dir, runtime="onnx", threads=1)
     split = one.split_rows(2, min_rows=2)
     assert isinstance(split.module, OnnxSplit) and split.runtime == "onnx"
+    assert split.module.singles[0] is one.module  # the loaded session is not made twice
     batch = concat_scenes(_scenes(3))
     _close(split.predict(batch), one.predict(batch))
     # targets in any order come back in that order
