@@ -113,8 +113,8 @@ cv-ablations: cv-aug-data
 # Screens of one change each to the shipped recipe (Model C), folds 1 and 3, each paired
 # with C's own folds 1 and 3 (trained again if cv-ablations has not: deterministic, the
 # same numbers): the maneuver heads reading the neighbours, 12 epochs instead of 8, the
-# I-80 car-following windows added to the training data (20-26 min each, about 1.7 h in
-# all on the 2 cores). docs/results.md gives what they found.
+# I-80 car-following windows added to the training data (about 1.7 h in all on the 2
+# cores: 26 min each for the last two, 50 min for C's and the first side by side). docs/results.md gives what they found.
 SCREENS := maneuver-neighbours aug-12ep-C i80-C
 .PHONY: cv-screens
 cv-screens: cv-aug-data
