@@ -11,6 +11,7 @@ from citf_core.sampling.scene import SceneArrays, build_scene
 from citf_core.sampling.window import SampleArrays, SceneHistory, build_samples
 from service.session.observation import Snapshot, VehicleId, id_order_key
 from service.session.session import Session
+from service.session.track import windows
 from service.session.validate import validate_targets
 
 
@@ -95,15 +96,14 @@ def _scene(session: Session, k: int | None) -> tuple[SceneHistory | None, np.nda
     present = sorted((vid for vid, tr in session.tracks.items() if tr.has(k)), key=id_order_key)
     if not present:
         return None, np.zeros(0, bool)
-    windows = [session.tracks[vid].window(k) for vid in present]
-    values = np.stack([w[0] for w in windows])
+    values, features, mask, interp = windows([session.tracks[vid] for vid in present], k)
     ids = np.empty(len(present), dtype=object)
     ids[:] = present
     scene = SceneHistory(
         ids=ids,
         kinematics=values[:, :, :6],
-        features=np.stack([w[1] for w in windows]),
-        mask=np.stack([w[2] for w in windows]),
+        features=features,
+        mask=mask,
         heading_rad=values[:, -1, 6],
     )
-    return scene, np.array([w[3].any() for w in windows])
+    return scene, interp.any(axis=1)

@@ -70,14 +70,10 @@ class VehicleTrack:
     def window(self, k_now: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Steps k_now-H+1 .. k_now: values (H, 7), features (H, 23), mask (H,), interp (H,).
 
-        Unobserved steps are zero with mask False.
+        Unobserved steps are zero with mask False (:func:`windows` of this track alone).
         """
-        ks = np.arange(k_now - self.history_steps + 1, k_now + 1)
-        slots = ks % self.history_steps
-        mask = self.tick[slots] == ks
-        values = np.where(mask[:, None], self.values[slots], 0.0)
-        features = np.where(mask[:, None], self.features[slots], 0.0)
-        return values, features, mask, self.interpolated[slots] & mask
+        values, features, mask, interp = windows([self], k_now)
+        return values[0], features[0], mask[0], interp[0]
 
     def unwrap_heading(self, heading_rad: float) -> tuple[float, float]:
         """(unwrapped heading, new cumulative correction) of a new raw heading.
@@ -116,3 +112,19 @@ def _unwrap_term(prev_rad: float, new_rad: float) -> float:
     if ddmod == -np.pi and dd > 0:
         ddmod = np.pi
     return 0.0 if abs(dd) < np.pi else ddmod - dd
+
+
+def windows(
+    tracks: list[VehicleTrack], k_now: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`VehicleTrack.window` of V tracks of one ring length H at once: values
+    (V, H, 7), features (V, H, 23), mask (V, H), interp (V, H); one gather over the stacked
+    rings instead of V small ones (it runs for every vehicle of a session each tick)."""
+    h = tracks[0].history_steps
+    ks = np.arange(k_now - h + 1, k_now + 1)
+    slots = ks % h
+    mask = np.stack([t.tick for t in tracks])[:, slots] == ks
+    values = np.where(mask[..., None], np.stack([t.values for t in tracks])[:, slots], 0.0)
+    features = np.where(mask[..., None], np.stack([t.features for t in tracks])[:, slots], 0.0)
+    interp = np.stack([t.interpolated for t in tracks])[:, slots] & mask
+    return values, features, mask, interp
