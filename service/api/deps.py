@@ -39,27 +39,29 @@ def request_targets(body: PredictRequest) -> int:
     return len(body.targets) if body.targets is not None else len(body.vehicles)
 
 
-def _predictor(request: Request) -> Predictor:
+# The dependencies are ``async``: FastAPI runs a plain ``def`` one in its thread pool, a hop
+# per dependency and request that cost the event loop more than the lookups themselves.
+async def _predictor(request: Request) -> Predictor:
     return request.app.state.predictor
 
 
-def _store(request: Request) -> SessionStore:
+async def _store(request: Request) -> SessionStore:
     return request.app.state.store
 
 
-def _metrics(request: Request) -> ServiceMetrics:
+async def _metrics(request: Request) -> ServiceMetrics:
     return request.app.state.metrics
 
 
-def _admission(request: Request) -> Admission:
+async def _admission(request: Request) -> Admission:
     return request.app.state.admission
 
 
-def _keys(request: Request) -> KeyRing:
+async def _keys(request: Request) -> KeyRing:
     return request.app.state.keys
 
 
-def _session_header(x_session_id: Annotated[str | None, Header()] = None) -> str | None:
+async def _session_header(x_session_id: Annotated[str | None, Header()] = None) -> str | None:
     return x_session_id
 
 
