@@ -49,6 +49,11 @@ class _Slots:
             getattr(bigger, name)[: arr.shape[0]] = arr
         return bigger
 
+    def copy(self) -> _Slots:
+        twin = object.__new__(_Slots)
+        twin.__dict__ = {name: arr.copy() for name, arr in vars(self).items()}
+        return twin
+
     def clear(self, rows: np.ndarray) -> None:
         self.ring_frame[rows] = _NEVER
         self.ring_terms[rows] = 0
@@ -72,6 +77,19 @@ class IncrementalFeatures:
         self._free: list[int] = list(range(self._slots.capacity - 1, -1, -1))
         self.last_frame: int | None = None
         self._steps = 0
+
+    def copy(self) -> IncrementalFeatures:
+        """An independent copy (what ``copy.deepcopy`` gives) that shares only the frozen
+        config and spec: the service steps a copy per snapshot and keeps the original until
+        the snapshot is accepted, and deepcopy's walk cost more than the arrays' copies."""
+        twin = object.__new__(IncrementalFeatures)
+        twin.__dict__ = {
+            **vars(self),
+            "_slots": self._slots.copy(),
+            "_slot_of": dict(self._slot_of),
+            "_free": list(self._free),
+        }
+        return twin
 
     @property
     def tracked_ids(self) -> list[Hashable]:

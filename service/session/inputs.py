@@ -106,4 +106,4 @@ def _scene(session: Session, k: int | None) -> tuple[SceneHistory | None, np.nda
         mask=mask,
         heading_rad=values[:, -1, 6],
     )
-    return scene, interp.any(axis=1)
+    return scene, np.asarray(interp.any(axis=1))

@@ -8,7 +8,6 @@ vehicles present then. Nothing is mutated until the whole snapshot has been acce
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -144,7 +143,7 @@ class Session:
         ]
         restarted = [p.vehicle_id for p in plans if p.restart and p.vehicle_id in self.tracks]
         if stale:
-            features = copy.deepcopy(features) if features is self.features else features
+            features = features.copy() if features is self.features else features
             features.forget(stale)
         now = math.floor(t / self.config.sampler.dt_s + EDGE_TOL)
         tick = now if self.tick is None else max(self.tick, now)
@@ -210,7 +209,7 @@ class Session:
         restarted = [p.vehicle_id for p in plans if p.restart]
         if not by_tick and not restarted:
             return self.features, {}
-        features = copy.deepcopy(self.features)
+        features = self.features.copy()
         features.forget(restarted)
         rows: dict[tuple[VehicleId, int], np.ndarray] = {}
         for k in sorted(by_tick):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -47,6 +49,19 @@ def test_rejected_step_leaves_the_state_unchanged(bad: str) -> None:
             with pytest.raises(ValueError):
                 dirty.step(*BAD_STEPS[bad](step))
         np.testing.assert_array_equal(dirty.step(*step), expected)
+
+
+def test_a_copy_steps_as_the_original_and_shares_no_state_with_it() -> None:
+    frames = _frames(random_tracks(5, n_vehicles=8, p_missing=0.2))
+    state = IncrementalFeatures(FeatureConfig(), DT)
+    for step in frames[:20]:
+        state.step(*step)
+    twin, reference = state.copy(), copy.deepcopy(state)
+    twin.forget([frames[20][1][0]])  # the copy diverges: forgets one, steps on
+    for step in frames[20:30]:
+        twin.step(*step)
+    for step in frames[20:]:  # the original steps as if the copy never existed
+        np.testing.assert_array_equal(state.step(*step), reference.step(*step))
 
 
 def test_state_of_vehicles_that_left_is_dropped() -> None:
