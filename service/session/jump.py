@@ -39,7 +39,7 @@ def jumped(obs: Observation, t_s: float, track: VehicleTrack) -> bool:
     if track.last_t_s is None:
         return False
     dt = t_s - track.last_t_s
-    x0, y0, vx0, vy0 = (float(v) for v in track.last_values[0:4])
+    x0, y0, vx0, vy0 = track.last_values[0:4].tolist()
     if not track.velocity_known:
         off = math.hypot(obs.x_m - x0, obs.y_m - y0)
         return not off <= JUMP_ALONG_M + JUMP_MAX_SPEED_MPS * dt

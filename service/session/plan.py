@@ -73,7 +73,7 @@ def plan_observation(
             prev[2:6] = now[2:6]  # first sighting without velocity: backfill with the first
         k_after = base.last_tick if base.last_tick is not None else scene_tick
         ticks, values = resample(
-            np.array([base.last_t_s, t_s]), np.stack([prev, now]), dt_s, k_after
+            np.array([base.last_t_s, t_s]), np.array((prev, now)), dt_s, k_after
         )
     return TrackPlan(
         vehicle_id=obs.vehicle_id,
@@ -97,18 +97,20 @@ def _values_now(obs: Observation, t_s: float, base: VehicleTrack, heading: float
 
 
 def _derived(obs: Observation, t_s: float, base: VehicleTrack, heading: float) -> np.ndarray:
-    pos = np.array([obs.x_m, obs.y_m], dtype=np.float64)
+    out = np.empty(7)  # written in place: this runs once per vehicle and snapshot
+    out[0], out[1] = obs.x_m, obs.y_m
     prev_t = base.last_t_s
     if obs.vx_mps is not None and obs.vy_mps is not None:
-        vel = np.array([obs.vx_mps, obs.vy_mps], dtype=np.float64)
+        out[2], out[3] = obs.vx_mps, obs.vy_mps
     elif prev_t is not None:
-        vel = (pos - base.last_values[0:2]) / (t_s - prev_t)
+        out[2:4] = (out[0:2] - base.last_values[0:2]) / (t_s - prev_t)
     else:
-        vel = np.zeros(2)
+        out[2:4] = 0.0
     if obs.ax_mps2 is not None and obs.ay_mps2 is not None:
-        acc = np.array([obs.ax_mps2, obs.ay_mps2], dtype=np.float64)
+        out[4], out[5] = obs.ax_mps2, obs.ay_mps2
     elif prev_t is not None and base.velocity_known:
-        acc = (vel - base.last_values[2:4]) / (t_s - prev_t)
+        out[4:6] = (out[2:4] - base.last_values[2:4]) / (t_s - prev_t)
     else:
-        acc = np.zeros(2)
-    return np.concatenate([pos, vel, acc, [heading]])
+        out[4:6] = 0.0
+    out[6] = heading
+    return out
