@@ -43,7 +43,8 @@ def build_objects(
     t = np.broadcast_to((np.arange(1, steps + 1) * dt)[None, None], paths.rho.shape)
     columns = [t, paths.xy_m[..., 0], paths.xy_m[..., 1], paths.sigma_x_m, paths.sigma_y_m]
     table = np.stack([*columns, paths.rho], -1)  # (B, M, F, 6)
-    picked = np.take_along_axis(table, chosen[:, :, None, None], axis=1)  # (B, k, F, 6)
+    # (B, k, F, 6); every mode in order is the table itself, not a gather of it
+    picked = table if max_paths is None else np.take_along_axis(table, chosen[..., None, None], 1)
     rendered = render(np.ascontiguousarray(picked).reshape(b * k, steps, 6))
     mode_prob = a["mode_prob"].tolist()
     labels = [_mode_labels(name) for name in mode_names]
