@@ -38,18 +38,21 @@ clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
 # The shipped default model (about 1.6 h after make cv-aug-data on the 2-core CPU machine:
-# the five folds, whose held-out metrics the manifest records, then the final run): the
-# recipe that the cross-validation chose (configs/cv/ablation/citf-scene-real-aug-8ep-C.json:
-# the scene-centric CITF reading absolute pair features, the paper's Model C, on both
-# domains' real scenes with their mirrored, smoothed and thinned copies, 8 epochs;
-# docs/default-model.md), trained on every fold, its last checkpoint exported (TorchScript
-# and ONNX) with the recipe's held-out metrics (the final run has no held-out data of its
-# own). Finished folds are not trained again.
+# the five folds, whose held-out metrics the manifest records, then the final run, 33 min):
+# the recipe that the cross-validation chose (configs/cv/screen/i80-C.json: the
+# scene-centric CITF reading absolute pair features, the paper's Model C, on both domains'
+# real scenes with their mirrored, smoothed and thinned copies and the I-80 car-following
+# windows, 8 epochs; docs/default-model.md, docs/results.md), trained on every fold, its
+# last checkpoint exported (TorchScript and ONNX) with the recipe's held-out metrics (the
+# final run has no held-out data of its own). Finished folds are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/ablation/citf-scene-real-aug-8ep-C.json
-DEFAULT_RUN := $(RUNS)/cv/ablation-aug8-C-5folds
+DEFAULT_RECIPE := configs/cv/screen/i80-C.json
+DEFAULT_RUN := $(RUNS)/cv/screen-i80-C
+# Model C without the I-80 windows, shipped before: the results page's tables are its.
+C_RECIPE := configs/cv/ablation/citf-scene-real-aug-8ep-C.json
+C_RUN := $(RUNS)/cv/ablation-aug8-C-5folds
 DEFAULT_PROTOCOL := configs/cv/protocol-aug.json
 # The paper's full model (its Model F) under the same recipe, shipped before Model C: the
 # ablation and the missing-frame experiments are read against it.
@@ -110,7 +113,7 @@ cv-ablations: cv-aug-data
 		--out $(RUNS)/cv/lstm-real-aug-8ep-folds13 --run-folds 1,3
 	$(CV) --recipe cv --out $(RUNS)/cv/cv-folds13 --run-folds 1,3
 
-# Screens of one change each to the shipped recipe (Model C), folds 1 and 3, each paired
+# Screens of one change each to Model C's recipe (shipped then), folds 1 and 3, each paired
 # with C's own folds 1 and 3 (trained again if cv-ablations has not: deterministic, the
 # same numbers): the maneuver heads reading the neighbours, 12 epochs instead of 8, the
 # I-80 car-following windows added to the training data (about 1.7 h in all on the 2
@@ -118,8 +121,7 @@ cv-ablations: cv-aug-data
 SCREENS := maneuver-neighbours aug-12ep-C i80-C
 .PHONY: cv-screens
 cv-screens: cv-aug-data
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) \
-		--recipe configs/cv/ablation/citf-scene-real-aug-8ep-C.json \
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(C_RECIPE) \
 		--out $(RUNS)/cv/ablation-aug8-C --run-folds 1,3 --jobs 2
 	for s in $(SCREENS); do \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/screen/$$s.json \
@@ -130,10 +132,10 @@ cv-screens: cv-aug-data
 	done
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
-# protocol: F's and the shipped recipe's fold models scored again on them (minutes each;
-# CV reads only the current step, which no set drops, so its row is the same).
+# protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
+# only the current step, which no set drops, so its row is the same).
 cv-missing: setup
-	for run in $(PAPER_F_RUN) $(DEFAULT_RUN); do for k in 3 5 8; do \
+	for run in $(PAPER_F_RUN) $(C_RUN); do for k in 3 5 8; do \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $$run \
 			--out $$run-drop$$k --drop-frames $$k || exit 1; \
 	done; done
@@ -148,6 +150,7 @@ cv-missing: setup
 results: cv-data cv-aug-data
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
 	$(MAKE) train-default
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(C_RECIPE) --out $(C_RUN) --jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(PAPER_F_RECIPE) \
 		--out $(PAPER_F_RUN) --jobs 2
 	$(CV) --recipe configs/cv/citf-scene-real-mirror-8ep.json \
