@@ -4,6 +4,7 @@
                                       [--parts 1 2] [--clients raw httpx]
                                       [--reads timing whole]
                                       [--runtimes torchscript onnx] [--threads 1 2]
+                                      [--phases aligned spread] [--replicas 1 2]
 
 Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
 a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
@@ -18,6 +19,12 @@ answer of each session is parsed whole and checked);
 ``--reads whole`` parses every answer, the reference for what parsing costs a client
 that shares the server's cores.
 
+``--phases spread`` starts session i of n i/n of a period after the first, as independent AV
+stacks would; ``aligned`` (the default) sends every session's snapshot at the same moment,
+the worst case. ``--replicas N`` (N > 1) runs N servers behind Debian's nginx with
+docker/nginx's configuration (sessions hashed to replicas by ``X-Session-Id``, as deployed),
+the client sending to nginx.
+
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
 connection per session), ``httpx`` the AsyncClient, which takes more of the shared
@@ -28,12 +35,14 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import socket
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
@@ -54,11 +63,17 @@ class RefusedError(Exception):
 class RawConnection:
     """POST /v1/predict over one keep-alive HTTP/1.1 connection (content-length answers)."""
 
-    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+    def __init__(
+        self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter, session_id: str
+    ) -> None:
         self.reader, self.writer = reader, writer
+        self.head = (
+            b"POST /v1/predict HTTP/1.1\r\nhost: bench\r\ncontent-type: application/json\r\n"
+            b"x-session-id: %s\r\n" % session_id.encode()  # nginx routes by it
+        )
 
     async def post(self, body: bytes) -> bytes:
-        head = b"POST /v1/predict HTTP/1.1\r\nhost: bench\r\ncontent-type: application/json\r\n"
+        head = self.head
         self.writer.write(head + b"content-length: %d\r\n\r\n" % len(body) + body)
         status, *lines = (await self.reader.readuntil(b"\r\n\r\n")).split(b"\r\n")
         length = next(int(v) for k, _, v in (x.partition(b":") for x in lines)
@@ -71,8 +86,10 @@ class RawConnection:
         return content
 
 
-async def run_session(post: Post, sid: str, seconds: float, out: list, whole: bool) -> None:
-    start = time.perf_counter()
+async def run_session(
+    post: Post, sid: str, seconds: float, out: list, whole: bool, phase_s: float = 0.0
+) -> None:
+    start = time.perf_counter() + phase_s
     n_warm, n_total = round(WARMUP_S * HZ), round((WARMUP_S + seconds) * HZ)
     checked = False  # the session's first measured answer is parsed whole and checked
     for f in range(n_total):
@@ -107,30 +124,43 @@ def response_timing(content: bytes, check: bool = False) -> dict:
     return timing
 
 
-async def measure(port: int, sessions: int, seconds: float, client: str, whole: bool) -> np.ndarray:
+async def measure(
+    port: int, sessions: int, seconds: float, client: str, whole: bool, spread: bool
+) -> np.ndarray:
     out: list = []
-    sids = [f"{client}-{'whole' if whole else 'timing'}-{sessions}-{i}" for i in range(sessions)]
+    kind = f"{client}-{'whole' if whole else 'timing'}-{'spread' if spread else 'aligned'}"
+    sids = [f"{kind}-{sessions}-{i}" for i in range(sessions)]  # a server's rows each their own
+    phases = [i / (sessions * HZ) if spread else 0.0 for i in range(sessions)]
     if client == "raw":
-        conns = [RawConnection(*await asyncio.open_connection("127.0.0.1", port)) for _ in sids]
+        conns = [RawConnection(*await asyncio.open_connection("127.0.0.1", port), s) for s in sids]
         try:
-            pairs = zip(conns, sids, strict=True)
-            await asyncio.gather(*(run_session(c.post, s, seconds, out, whole) for c, s in pairs))
+            runs = zip(conns, sids, phases, strict=True)
+            await asyncio.gather(
+                *(run_session(rc.post, s, seconds, out, whole, ph) for rc, s, ph in runs)
+            )
         finally:
-            for c in conns:
-                c.writer.close()
+            for rc in conns:
+                rc.writer.close()
         return np.array(out)
     limits = httpx.Limits(max_connections=sessions + 2)
     url = f"http://127.0.0.1:{port}"
     async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as c:
 
-        async def post(body: bytes) -> bytes:
-            headers = {"content-type": "application/json"}
-            r = await c.post("/v1/predict", content=body, headers=headers)
-            if r.status_code == 503:
-                raise RefusedError
-            return r.raise_for_status().content
+        def poster(sid: str) -> Post:
+            headers = {"content-type": "application/json", "x-session-id": sid}
 
-        await asyncio.gather(*(run_session(post, s, seconds, out, whole) for s in sids))
+            async def post(body: bytes) -> bytes:
+                r = await c.post("/v1/predict", content=body, headers=headers)
+                if r.status_code == 503:
+                    raise RefusedError
+                return r.raise_for_status().content
+
+            return post
+
+        timed = zip(sids, phases, strict=True)
+        await asyncio.gather(
+            *(run_session(poster(s), s, seconds, out, whole, ph) for s, ph in timed)
+        )
     return np.array(out)
 
 
@@ -152,6 +182,8 @@ def main() -> None:
         help="CITF_RUNTIME: onnx needs the export's model.onnx",
     )  # fmt: skip
     p.add_argument("--threads", type=int, nargs="+", default=[1], help="CITF_TORCH_THREADS")
+    p.add_argument("--phases", nargs="+", default=["aligned"], choices=["aligned", "spread"])
+    p.add_argument("--replicas", type=int, nargs="+", default=[1], help="servers behind nginx")
     args = p.parse_args()
     model = args.model
     if not (model / "manifest.json").is_file():
@@ -161,49 +193,107 @@ def main() -> None:
             check=True,
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
-    print("| runtime | threads | client | reads | parts | sessions | requests | refused (503) "
-          "| e2e p50 / p90 / p99 ms "
+    print("| replicas | runtime | threads | client | reads | phases | parts | sessions | requests "
+          "| refused (503) | e2e p50 / p90 / p99 ms "
           "| e2e p50 ms at ticks / between | features p50 / p99 ms "
           "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     onnx = (model / "model.onnx").is_file()
-    for parts in args.parts:
-        for threads in args.threads:
-            for runtime in args.runtimes:
-                if runtime == "onnx" and not onnx:
-                    print(f"{model} has no model.onnx: runtime onnx skipped")
-                    continue
-                config = (parts, threads, runtime)
-                bench_server(model, config, args.sessions, args.seconds, args.clients, args.reads)
+    rows = Rows(args.sessions, args.seconds, args.clients, args.reads, args.phases)
+    for replicas in args.replicas:
+        for parts in args.parts:
+            for threads in args.threads:
+                for runtime in args.runtimes:
+                    if runtime == "onnx" and not onnx:
+                        print(f"{model} has no model.onnx: runtime onnx skipped")
+                        continue
+                    bench_server(model, ServerConfig(parts, threads, runtime, replicas), rows)
 
 
-def bench_server(
-    model: Path,
-    config: tuple[int, int, str],
-    sessions: list[int],
-    seconds: float,
-    clients: list[str],
-    reads: list[str],
-) -> None:
-    """One fresh server with ``config`` = (CITF_INFERENCE_PARTS, CITF_TORCH_THREADS,
-    CITF_RUNTIME); a row per client, way of reading the answers and session count."""
-    parts, threads, runtime = config
+@dataclass(frozen=True)
+class ServerConfig:
+    """CITF_INFERENCE_PARTS, CITF_TORCH_THREADS, CITF_RUNTIME of each of ``replicas``
+    servers (behind nginx when more than one)."""
+
+    parts: int
+    threads: int
+    runtime: str
+    replicas: int
+
+
+@dataclass(frozen=True)
+class Rows:
+    """What each server is measured with: a row per client, reads, phases and sessions."""
+
+    sessions: list[int]
+    seconds: float
+    clients: list[str]
+    reads: list[str]
+    phases: list[str]
+
+
+def bench_server(model: Path, config: ServerConfig, rows: Rows) -> None:
+    """Fresh servers with ``config`` (behind a fresh nginx when more than one); the rows."""
+    settings = {
+        "inference_parts": str(config.parts),
+        "torch_threads": str(config.threads),
+        "runtime": config.runtime,
+    }
+    with contextlib.ExitStack() as stack:
+        port = stack.enter_context(_servers(model, config.replicas, settings))
+        for client in rows.clients:
+            for read in rows.reads:
+                for phases in rows.phases:
+                    for n in rows.sessions:
+                        spread = phases == "spread"
+                        got = asyncio.run(
+                            measure(port, n, rows.seconds, client, read == "whole", spread)
+                        )
+                        head = (
+                            f"| {config.replicas} | {config.runtime} | {config.threads} | "
+                            f"{client} | {read} | {phases} | {config.parts} | {n} | "
+                        )
+                        print(head + _row(got), flush=True)
+
+
+@contextlib.contextmanager
+def _servers(model: Path, replicas: int, settings: dict[str, str]) -> Iterator[int]:
+    """The port to send to: one ``citf serve``, or ``replicas`` of them behind nginx."""
+    if replicas == 1:
+        port = free_port()
+        proc = serve(model, port, **settings)
+        try:
+            yield port
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
+        return
+    sys.path.append(str(Path(__file__).resolve().parents[1]))  # the tests' process helpers
+    from tests.ops.servers import start_nginx, start_replica, stop, wait_ready
+
+    tmp = Path(tempfile.mkdtemp(prefix="citf-bench-"))
+    env = {f"CITF_{k.upper()}": v for k, v in settings.items()}
+    procs = []
+    try:
+        started = [
+            start_replica(model, f"citf-{i + 1}", tmp / f"replica-{i + 1}.log", **env)
+            for i in range(replicas)
+        ]
+        procs = [r.proc for r in started]
+        for r in started:
+            wait_ready(r)
+        port = free_port()
+        procs.append(start_nginx(tmp / "nginx", port, [r.port for r in started]))
+        yield port
+    finally:
+        for proc in procs:
+            stop(proc)
+
+
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    proc = serve(
-        model, port, inference_parts=str(parts), torch_threads=str(threads), runtime=runtime
-    )
-    try:
-        for client in clients:
-            for read in reads:
-                for n in sessions:
-                    rows = asyncio.run(measure(port, n, seconds, client, read == "whole"))
-                    head = f"| {runtime} | {threads} | {client} | {read} | {parts} | {n} | "
-                    print(head + _row(rows), flush=True)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
+        return int(s.getsockname()[1])
 
 
 def _row(rows: np.ndarray) -> str:

@@ -13,6 +13,9 @@ x-citf: &citf
   restart: unless-stopped
   environment: &citf-env
     CITF_TORCH_THREADS: "1"
+    # two replicas on one host, a core each: one part per forward (docs/performance.md,
+    # Service: replicas and parts)
+    CITF_INFERENCE_PARTS: "1"
     CITF_LOG_LEVEL: info
     # API keys (hashes only; docs/service.md, Security model): the directory is mounted,
     # not the file, so that a key file replaced on the host is seen without a restart
