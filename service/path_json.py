@@ -26,13 +26,15 @@ DECIMALS = 6
 POINT_KEYS = ("t", "x", "y", "sigma_x", "sigma_y", "rho")
 _SCALE = 10**DECIMALS
 _LIMIT = 1e12  # |v| * 10^6 stays well inside int64 and float64's exact integers
-# The fixed text before each of a point's six numbers: {"t":  ,"x":  ...  ,"rho":
-_PREFIXES = tuple(
-    np.frombuffer((("{" if i == 0 else ",") + f'"{k}":').encode(), dtype=np.uint8)
-    for i, k in enumerate(POINT_KEYS)
-)
+# The fixed text before each of a point's six numbers ({"t":  ,"x":  ...  ,"rho":), back to
+# back in one array; point c's prefix is _PREFIX_TEXT[_PREFIX_AT[c]:_PREFIX_AT[c + 1]]
+_PREFIXES = tuple(("{" if i == 0 else ",") + f'"{k}":' for i, k in enumerate(POINT_KEYS))
+_PREFIX_TEXT = np.frombuffer("".join(_PREFIXES).encode(), dtype=np.uint8)
+_PREFIX_AT = np.cumsum([0, *(len(p) for p in _PREFIXES)]).astype(np.int64)
 # longest number: sign, 13 integer digits, point, 6 decimals; plus prefixes and brackets
-_MAX_POINT_BYTES = sum(len(p) for p in _PREFIXES) + 6 * (1 + 13 + 1 + DECIMALS) + 2
+_MAX_POINT_BYTES = len(_PREFIX_TEXT) + 6 * (1 + 13 + 1 + DECIMALS) + 2
+if DECIMALS != 6:
+    raise ImportError("_write_number writes the decimals as three digit pairs")
 
 
 # "00" .. "99": two digits per division (the digit loops were most of the time)
@@ -41,26 +43,22 @@ _PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=n
 
 @njit(cache=True, nogil=True)
 def _digits(value: int) -> int:
-    """Decimal digits of a non-negative int64 below 10^13 (at least 1)."""
-    width = 1
+    """Decimal digits of a non-negative int64 below 10^13 (at least 1); the common widths
+    of metres and seconds by comparison, without a loop."""
+    if value < 10:
+        return 1
+    if value < 100:
+        return 2
+    if value < 1000:
+        return 3
+    if value < 10000:
+        return 4
+    if value < 100000:
+        return 5
+    width = 6
     while width < 13 and value >= 10**width:
         width += 1
     return width
-
-
-@njit(cache=True, nogil=True)
-def _write_int(out: np.ndarray, end: int, value: int, width: int, pairs: np.ndarray) -> None:
-    """Write ``value`` as exactly ``width`` digits (zero-padded) ending before out[end]."""
-    pos = end
-    for _ in range(width // 2):
-        q = value // 100
-        r = 2 * (value - 100 * q)
-        out[pos - 2] = pairs[r]
-        out[pos - 1] = pairs[r + 1]
-        pos -= 2
-        value = q
-    if width % 2:
-        out[pos - 1] = 48 + value % 10
 
 
 @njit(cache=True, nogil=True)
@@ -71,21 +69,41 @@ def _write_number(out: np.ndarray, pos: int, value: float, pairs: np.ndarray) ->
         out[pos] = 45  # '-'
         pos += 1
         n = -n
-    whole, frac = n // _SCALE, n % _SCALE
-    width = _digits(whole)
-    _write_int(out, pos + width, whole, width, pairs)
-    pos += width
-    out[pos] = 46  # '.'
-    _write_int(out, pos + 1 + DECIMALS, frac, DECIMALS, pairs)
-    end = pos + 1 + DECIMALS
-    while end > pos + 2 and out[end - 1] == 48:  # trailing zeros, one digit kept
-        end -= 1
-    return end
+    whole = n // _SCALE
+    frac = n - whole * _SCALE
+    end = pos + _digits(whole)
+    at, rest = end, whole  # the integer part, two digits per division from its end
+    while at - pos >= 2:
+        q = rest // 100
+        r = 2 * (rest - 100 * q)
+        out[at - 2] = pairs[r]
+        out[at - 1] = pairs[r + 1]
+        at -= 2
+        rest = q
+    if at > pos:
+        out[at - 1] = 48 + rest
+    out[end] = 46  # '.'
+    first = end + 1  # the six decimals as three pairs, then trailing zeros trimmed
+    hi = frac // 10000
+    mid = (frac - 10000 * hi) // 100
+    lo = frac - 10000 * hi - 100 * mid
+    for i, pair in enumerate((hi, mid, lo)):
+        out[first + 2 * i] = pairs[2 * pair]
+        out[first + 2 * i + 1] = pairs[2 * pair + 1]
+    stop = first + DECIMALS
+    while stop > first + 1 and out[stop - 1] == 48:  # trailing zeros, one digit kept
+        stop -= 1
+    return stop
 
 
 @njit(cache=True, nogil=True)
 def _render(
-    table: np.ndarray, prefixes: tuple, pairs: np.ndarray, out: np.ndarray, ends: np.ndarray
+    table: np.ndarray,
+    prefix_text: np.ndarray,
+    prefix_at: np.ndarray,
+    pairs: np.ndarray,
+    out: np.ndarray,
+    ends: np.ndarray,
 ) -> None:
     """table (P, F, 6) -> out holds P JSON arrays back to back; ends (P,) their ends."""
     pos = 0
@@ -97,10 +115,9 @@ def _render(
                 out[pos] = 44  # ','
                 pos += 1
             for c in range(6):
-                prefix = prefixes[c]
-                for j in range(prefix.shape[0]):
-                    out[pos + j] = prefix[j]
-                pos += prefix.shape[0]
+                for j in range(prefix_at[c], prefix_at[c + 1]):
+                    out[pos] = prefix_text[j]
+                    pos += 1
                 pos = _write_number(out, pos, table[p, f, c], pairs)
             out[pos] = 125  # '}'
             pos += 1
@@ -123,7 +140,7 @@ def render_paths(table: np.ndarray) -> list[orjson.Fragment]:
         return []
     out = np.empty(paths * (steps * _MAX_POINT_BYTES + 2), dtype=np.uint8)
     ends = np.empty(paths, dtype=np.int64)
-    _render(values, _PREFIXES, _PAIRS, out, ends)
+    _render(values, _PREFIX_TEXT, _PREFIX_AT, _PAIRS, out, ends)
     text = out[: ends[-1]].tobytes()
     starts = [0, *ends[:-1].tolist()]
     return [orjson.Fragment(text[a:b]) for a, b in zip(starts, ends.tolist(), strict=True)]
