@@ -23,6 +23,8 @@ class TrainConfig:
     restart_epochs epochs (each cycle twice as long). mse_pretrain_epochs: epochs of plain
     MSE on the ground-truth maneuver's mode before the multi-task loss. grad_clip: max
     gradient norm. log_var_limit: bound of the learned log-variances (see loss.py).
+    maneuver_weight: weight of the maneuver cross-entropy beside the learned-weight RMSE and
+    NLL terms (1: the paper's sum).
     weight_decay: AdamW's decoupled decay of the model's weights (0: plain Adam).
     ema_decay: validate, save and ship an exponential moving average of the weights,
     updated every step with this decay (0: the weights themselves).
@@ -39,6 +41,7 @@ class TrainConfig:
     mse_pretrain_epochs: int = 1
     grad_clip: float = 5.0
     log_var_limit: float = 3.0
+    maneuver_weight: float = 1.0
     weight_decay: float = 0.0
     ema_decay: float = 0.0
     seed: int = 0
@@ -67,7 +70,7 @@ class TrainConfig:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1")
-        for name in ("lr_max", "lr_min", "grad_clip", "log_var_limit"):
+        for name in ("lr_max", "lr_min", "grad_clip", "log_var_limit", "maneuver_weight"):
             if not math.isfinite(getattr(self, name)) or getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be positive")
         if self.time_budget_s < 0 or self.mse_pretrain_epochs < 0 or self.threads < 0:

@@ -86,7 +86,7 @@ class Trainer:
     ) -> None:
         self.cfg, self.out, self.world, self.summary = cfg, out_dir, world, summary
         self.model = model.to(world.device)
-        self.loss = MultiTaskLoss(cfg.log_var_limit).to(world.device)
+        self.loss = MultiTaskLoss(cfg.log_var_limit, cfg.maneuver_weight).to(world.device)
         self.opt = optimizer(self.model, self.loss, cfg)
         self.ddp: nn.Module = DistributedDataParallel(self.model) if world.size > 1 else self.model
         self.ema = (

@@ -8,7 +8,8 @@ most-likely mode worse than constant velocity). The s_i are therefore kept in
 (0, limit) (TrainConfig.log_var_limit) through a sigmoid: a task's weight can fall, never
 exceed 1. Regression terms use the mode of the ground-truth maneuver
 (teacher forcing, as CS-LSTM trains; evaluation never does this). Cross-entropy on the
-lateral and longitudinal maneuver probabilities trains the mode weights.
+lateral and longitudinal maneuver probabilities trains the mode weights, with a fixed
+weight (TrainConfig.maneuver_weight, 1 by default).
 """
 
 from __future__ import annotations
@@ -42,8 +43,9 @@ def masked_mean(values: Tensor, mask: Tensor) -> Tensor:
 class MultiTaskLoss(nn.Module):
     """Learned-uncertainty weighting of RMSE and NLL, plus maneuver cross-entropy."""
 
-    def __init__(self, log_var_limit: float = 3.0) -> None:
+    def __init__(self, log_var_limit: float = 3.0, maneuver_weight: float = 1.0) -> None:
         super().__init__()
+        self.maneuver_weight = maneuver_weight
         # Unconstrained; s = limit * sigmoid(.) starts near 0 (weights near 1).
         self.log_var = nn.Parameter(torch.full((2,), -4.0))
         self.limit = log_var_limit
@@ -79,6 +81,6 @@ class MultiTaskLoss(nn.Module):
                 torch.log(pred.lateral_prob[rows, batch.lateral].clamp(min=1e-9))
                 + torch.log(pred.longitudinal_prob[rows, batch.longitudinal].clamp(min=1e-9))
             ).mean()
-            total = total + ce
+            total = total + self.maneuver_weight * ce
             parts["ce"] = float(ce.detach())
         return total, parts

@@ -121,6 +121,20 @@ def test_bad_configs_are_rejected(tmp_path: Path) -> None:
         TrainConfig.from_file(bad)
 
 
+def test_the_maneuver_weight_scales_the_cross_entropy_alone(samples_dir: Path) -> None:
+    train = load_split(samples_dir, "train")
+    model = new_model(TrainConfig(), TINY_CITF, train)
+    batch = train.batch(torch.arange(16))
+    with torch.no_grad():
+        pred = predict(model, batch)
+        one, parts = MultiTaskLoss()(pred, batch)
+        three, _ = MultiTaskLoss(maneuver_weight=3.0)(pred, batch)
+    assert parts["ce"] > 0
+    torch.testing.assert_close(three - one, torch.tensor(2.0 * parts["ce"]))
+    with pytest.raises(ValueError, match="maneuver_weight must be positive"):
+        TrainConfig(maneuver_weight=0.0)
+
+
 def test_weight_decay_shrinks_matrices_only(samples_dir: Path) -> None:
     """With the gradients zeroed, one AdamW step moves exactly the decayed weights: the
     model's matrices shrink by lr * decay, its biases and the loss weights stay."""
