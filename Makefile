@@ -131,6 +131,22 @@ cv-screens: cv-aug-data
 			|| exit 1; \
 	done
 
+# Screens of one change to the shipped recipe, folds 1 and 3, each paired with its folds 1
+# and 3 (finished folds are not trained again): the maneuver cross-entropy weighted 3 (19
+# min for the two folds side by side on the 2 cores).
+SHIPPED_SCREENS := i80-C-ce3
+.PHONY: cv-screens-shipped
+cv-screens-shipped: cv-aug-data
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	for s in $(SHIPPED_SCREENS); do \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/screen/$$s.json \
+			--out $(RUNS)/cv/screen-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(RUNS)/cv/screen-$$s \
+			$(DEFAULT_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-$$s-vs-shipped.json \
+			|| exit 1; \
+	done
+
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
 # only the current step, which no set drops, so its row is the same).
