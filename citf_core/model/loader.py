@@ -126,12 +126,14 @@ class ExportedModel:
         check_file_hash(self.manifest, ONNX_HASH_KEY, self.path / ONNX_FILE)
         h = self.history_steps
         loaded = self.module if isinstance(self.module, OnnxModel) else None
-        keep = loaded.threads if loaded is not None else 0
-        whole = loaded if loaded is not None and keep == parts else load_onnx(self.path, h, parts)
-        singles = [load_onnx(self.path, h, threads=1) for _ in range(parts - (keep == 1))]
-        if loaded is not None and keep == 1:
-            singles.insert(0, loaded)
-        return OnnxSplit(whole, singles, min_rows)
+
+        def session(threads: int) -> OnnxModel:
+            if loaded is not None and loaded.threads == threads:
+                return loaded
+            return load_onnx(self.path, h, threads)
+
+        singles = [session(1), *(load_onnx(self.path, h, threads=1) for _ in range(parts - 1))]
+        return OnnxSplit(session(parts), singles, min_rows)
 
     @property
     def scene(self) -> bool:
