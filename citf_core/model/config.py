@@ -28,7 +28,11 @@ ABLATIONS = {
 # CITFConfig fields added after models were trained with the version before them, with
 # the value that builds those models: a record without them is such a model (registry's
 # fill_added_fields). Any other missing field is refused.
-ADDED_CITF_FIELDS: dict[str, Any] = {"maneuver_neighbors": False, "maneuver_neighbor_dim": 32}
+ADDED_CITF_FIELDS: dict[str, Any] = {
+    "maneuver_neighbors": False,
+    "maneuver_neighbor_dim": 32,
+    "mode_head": False,
+}
 
 
 def _check_positive(config: Any) -> None:
@@ -93,6 +97,10 @@ class CITFConfig:
     # (see maneuver_context.py)
     maneuver_neighbors: bool = False
     maneuver_neighbor_dim: int = 32
+    # the mode probabilities come from their own head, trained to give the mode whose path
+    # is nearest the future (else they are the product of the maneuver probabilities;
+    # see decoder.py)
+    mode_head: bool = False
 
     def __post_init__(self) -> None:
         _check_positive(self)

@@ -16,6 +16,13 @@ heads within our budgets: every real-recipe CITF without it scored exactly the s
 With ``maneuver_neighbors`` they also read :class:`NeighbourContext`'s summary of the
 target's neighbours.
 
+**Choice (mode head):** the paper weights mode (M_p, M_v) by P(M_p) P(M_v), so the most
+probable path is that of the most probable maneuver. With ``mode_head`` a third head,
+reading what the maneuver heads read, gives the 9 mode probabilities itself, trained to
+name the mode whose path lies nearest the future (training/loss.py): a wrong maneuver
+whose path is still near then costs nothing, and the most probable path is the one
+expected nearest. The maneuver probabilities keep their meaning either way.
+
 Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width, K
 neighbour slots.
 """
@@ -72,13 +79,17 @@ class MultimodalDecoder(nn.Module):
         self.neighbours = NeighbourContext(around) if config.heads_read_neighbours else None
         self.lateral = nn.Linear(d + ego + around, 3) if config.multimodal else None
         self.longitudinal = nn.Linear(d + ego + around, 3) if config.multimodal else None
+        chosen = config.mode_head and config.multimodal
+        self.modes = nn.Linear(d + ego + around, config.n_modes) if chosen else None
 
     def _maneuvers(self, summary: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """(B, d [+ ego]) -> lateral (B, 3), longitudinal (B, 3), modes (B, M) = their
-        product."""
+        """(B, d [+ ego]) -> lateral (B, 3), longitudinal (B, 3), modes (B, M): the mode
+        head's, else the product of the two."""
         if self.lateral is not None and self.longitudinal is not None:
             lat = torch.softmax(self.lateral(summary), dim=-1)
             lon = torch.softmax(self.longitudinal(summary), dim=-1)
+            if self.modes is not None:
+                return lat, lon, torch.softmax(self.modes(summary), dim=-1)
             # eq. 2's P(M) with M = (M_p, M_v) factorised; mode m = 3 * lateral + longitudinal
             return lat, lon, (lat[:, :, None] * lon[:, None, :]).reshape(-1, 9)
         lat, lon = uniform_maneuvers(summary.shape[0], summary)

@@ -22,7 +22,7 @@ from citf_core.model.checkpoint import save_checkpoint
 from citf_core.model.config import CITFConfig
 from citf_core.model.inputs import predict, step_validity, wants_scene
 from citf_core.model.normalization import fit_normalization
-from citf_core.model.registry import CITF_KINDS, build_model
+from citf_core.model.registry import CITF_KINDS, build_model, model_config
 from citf_core.model.scene_normalization import fit_scene_normalization
 from citf_core.sampling.shards import SampleTensors
 from citf_core.training.config import TrainConfig
@@ -86,7 +86,9 @@ class Trainer:
     ) -> None:
         self.cfg, self.out, self.world, self.summary = cfg, out_dir, world, summary
         self.model = model.to(world.device)
-        self.loss = MultiTaskLoss(cfg.log_var_limit, cfg.maneuver_weight).to(world.device)
+        mode_head = bool(getattr(model_config(model), "mode_head", False))
+        self.loss = MultiTaskLoss(cfg.log_var_limit, cfg.maneuver_weight, mode_head)
+        self.loss.to(world.device)
         self.opt = optimizer(self.model, self.loss, cfg)
         self.ddp: nn.Module = DistributedDataParallel(self.model) if world.size > 1 else self.model
         self.ema = (

@@ -9,7 +9,10 @@ most-likely mode worse than constant velocity). The s_i are therefore kept in
 exceed 1. Regression terms use the mode of the ground-truth maneuver
 (teacher forcing, as CS-LSTM trains; evaluation never does this). Cross-entropy on the
 lateral and longitudinal maneuver probabilities trains the mode weights, with a fixed
-weight (TrainConfig.maneuver_weight, 1 by default).
+weight (TrainConfig.maneuver_weight, 1 by default). A model with its own mode head
+(CITFConfig.mode_head) also gets, with that weight, the cross-entropy of its mode
+probabilities against the mode whose path is nearest the future (least squared error
+over the observed points), the target taken without gradient.
 """
 
 from __future__ import annotations
@@ -34,6 +37,15 @@ def true_mode(pred: Prediction, batch: Batch | SceneBatch) -> tuple[Tensor, Tens
     return pred.mu_m[rows, index], pred.sigma_m[rows, index], pred.rho[rows, index], index
 
 
+def nearest_mode(pred: Prediction, batch: Batch | SceneBatch) -> Tensor:
+    """(B,) the mode whose mean path has the least squared error over each target's
+    observed future points (no gradient)."""
+    assert batch.future_xy_m is not None and batch.future_mask is not None
+    with torch.no_grad():
+        sq = (pred.mu_m - batch.future_xy_m[:, None]).pow(2).sum(dim=-1)  # (B, M, F)
+        return (sq * batch.future_mask[:, None].to(sq.dtype)).sum(dim=-1).argmin(dim=1)
+
+
 def masked_mean(values: Tensor, mask: Tensor) -> Tensor:
     """Mean of values (B, F) over mask (B, F) True entries (0 if none)."""
     m = mask.to(values.dtype)
@@ -43,9 +55,12 @@ def masked_mean(values: Tensor, mask: Tensor) -> Tensor:
 class MultiTaskLoss(nn.Module):
     """Learned-uncertainty weighting of RMSE and NLL, plus maneuver cross-entropy."""
 
-    def __init__(self, log_var_limit: float = 3.0, maneuver_weight: float = 1.0) -> None:
+    def __init__(
+        self, log_var_limit: float = 3.0, maneuver_weight: float = 1.0, mode_head: bool = False
+    ) -> None:
         super().__init__()
         self.maneuver_weight = maneuver_weight
+        self.mode_head = mode_head
         # Unconstrained; s = limit * sigmoid(.) starts near 0 (weights near 1).
         self.log_var = nn.Parameter(torch.full((2,), -4.0))
         self.limit = log_var_limit
@@ -81,6 +96,11 @@ class MultiTaskLoss(nn.Module):
                 torch.log(pred.lateral_prob[rows, batch.lateral].clamp(min=1e-9))
                 + torch.log(pred.longitudinal_prob[rows, batch.longitudinal].clamp(min=1e-9))
             ).mean()
+            if self.mode_head:
+                nearest = nearest_mode(pred, batch)
+                ce_mode = -torch.log(pred.mode_prob[rows, nearest].clamp(min=1e-9)).mean()
+                ce = ce + ce_mode
+                parts["ce_mode"] = float(ce_mode.detach())
             total = total + self.maneuver_weight * ce
             parts["ce"] = float(ce.detach())
         return total, parts

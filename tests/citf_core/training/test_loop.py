@@ -15,7 +15,7 @@ from citf_core.sampling.shards import load_split
 from citf_core.training import TrainConfig, Trainer, new_model
 from citf_core.training.distributed import World
 from citf_core.training.loop import optimizer
-from citf_core.training.loss import MultiTaskLoss
+from citf_core.training.loss import MultiTaskLoss, nearest_mode
 from citf_core.training.run import train_run
 from tests.citf_core.training.conftest import TINY_CITF
 
@@ -133,6 +133,41 @@ def test_the_maneuver_weight_scales_the_cross_entropy_alone(samples_dir: Path) -
     torch.testing.assert_close(three - one, torch.tensor(2.0 * parts["ce"]))
     with pytest.raises(ValueError, match="maneuver_weight must be positive"):
         TrainConfig(maneuver_weight=0.0)
+
+
+def test_a_mode_head_is_trained_toward_the_nearest_path(samples_dir: Path, tmp_path: Path) -> None:
+    """With ``mode_head`` the mode probabilities are the head's own, not the product of the
+    maneuver probabilities; their cross-entropy against the path of least squared error is
+    added to the maneuver cross-entropy, and the Trainer turns it on for such a model."""
+    train = load_split(samples_dir, "train")
+    model = new_model(TrainConfig(), {**TINY_CITF, "mode_head": True}, train)
+    batch = train.batch(torch.arange(16))
+    pred = predict(model, batch)
+    product = (pred.lateral_prob[:, :, None] * pred.longitudinal_prob[:, None]).reshape(-1, 9)
+    assert not torch.allclose(pred.mode_prob, product)
+    assert batch.future_xy_m is not None and batch.future_mask is not None
+    nearest = nearest_mode(pred, batch)
+    for b in range(16):
+        seen = batch.future_mask[b]
+        errors = [
+            float((pred.mu_m[b, m][seen] - batch.future_xy_m[b][seen]).pow(2).sum())
+            for m in range(9)
+        ]
+        assert int(nearest[b]) == min(range(9), key=errors.__getitem__)
+    loss, parts = MultiTaskLoss(mode_head=True)(pred, batch)
+    _, plain = MultiTaskLoss()(pred, batch)
+    want = -torch.log(pred.mode_prob[torch.arange(16), nearest]).mean()
+    assert parts["ce_mode"] == pytest.approx(float(want), rel=1e-5)
+    assert parts["ce"] == pytest.approx(plain["ce"] + float(want), rel=1e-5)
+    loss.backward()
+    head = model.decoder.modes
+    assert head is not None and head.weight.grad is not None
+    assert float(head.weight.grad.abs().sum()) > 0
+    trainer = Trainer(model, TrainConfig(), tmp_path, World(), {})
+    assert trainer.loss.mode_head
+    plain_model = new_model(TrainConfig(), TINY_CITF, train)
+    assert not Trainer(plain_model, TrainConfig(), tmp_path, World(), {}).loss.mode_head
+    assert plain_model.decoder.modes is None
 
 
 def test_weight_decay_shrinks_matrices_only(samples_dir: Path) -> None:
