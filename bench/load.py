@@ -9,8 +9,10 @@ fast as the server takes them (every target is pending, no model work), then ``-
 paced at ``--rate`` per session, every vehicle a target. Each session keeps one request in
 flight, as an AV stack's loop would, so more sessions than ``CITF_QUEUE_SIZE`` can fill
 the inference queue: the service must then answer 503 at once instead of queueing. A
-session that falls behind stops after ``--seconds`` of wall time (achieved < offered). Prints
-a markdown table and the machine; without ``--model`` an untrained model is exported to a
+session that falls behind stops after ``--seconds`` of wall time (achieved < offered). The
+server's and this client's CPU over the measured seconds are columns too (cores busy on
+average): on 2 cores the client competes with the server for them. Prints a markdown
+table and the machine; without ``--model`` an untrained model is exported to a
 temporary directory (the architecture, hence the cost, is the default model's).
 """
 
@@ -55,7 +57,15 @@ def highway(n_vehicles: int, seconds: float, rate_hz: float) -> Recording:
     )
 
 
-async def cell(url: str, sessions: int, rate_hz: float, vehicles: int, seconds: float) -> dict:
+def cpu_s(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def cell(
+    url: str, server_pid: int, sessions: int, rate_hz: float, vehicles: int, seconds: float
+) -> dict:
     rec = highway(vehicles, WARMUP_S + seconds, rate_hz)
     prefix = f"load-{sessions}-{rate_hz:g}-{vehicles}-{time.monotonic_ns()}"
     warm = [
@@ -65,7 +75,9 @@ async def cell(url: str, sessions: int, rate_hz: float, vehicles: int, seconds: 
     start = WARMUP_S + 1.0 / rate_hz - 1e-6
     plans = [SessionPlan(p.session_id, rec, rec.scenes(None, start, seconds)) for p in warm]
     config = ReplayConfig(url, speed=1.0, timeout_s=30.0, max_wall_s=seconds)
+    server0, client0 = cpu_s(server_pid), time.process_time()
     result = await run_replay(plans, config)
+    server_s, client_s = cpu_s(server_pid) - server0, time.process_time() - client0
     s = summarize(result)
     predicted = sum(r.predicted for x in result.sessions for r in x.requests)
     return {
@@ -73,7 +85,8 @@ async def cell(url: str, sessions: int, rate_hz: float, vehicles: int, seconds: 
         "offered": sessions * rate_hz, "achieved": s.achieved_rate_hz, "ok": s.ok,
         "shed": s.errors.get("503", 0),
         "other": sum(v for k, v in s.errors.items() if k != "503"),
-        "targets_s": predicted / s.wall_s, **s.latency_ms,
+        "targets_s": predicted / s.wall_s, "server_cores": server_s / result.wall_s,
+        "client_cores": client_s / result.wall_s, **s.latency_ms,
     }  # fmt: skip
 
 
@@ -112,7 +125,7 @@ def main() -> None:
             for v in args.vehicles:
                 for r in args.rates:
                     for n in args.sessions:
-                        rows.append(asyncio.run(cell(url, n, r, v, args.seconds)))
+                        rows.append(asyncio.run(cell(url, proc.pid, n, r, v, args.seconds)))
                         print(f"done {n} sessions x {r:g} Hz x {v} vehicles", file=sys.stderr)
         finally:
             proc.terminate()
@@ -123,13 +136,14 @@ def main() -> None:
           f"{load_after[1]:.2f}, {load_after[2]:.2f} after; CITF_QUEUE_SIZE={args.queue_size}, "
           f"{args.seconds:g} s measured per cell.\n")  # fmt: skip
     print("| sessions | Hz/session | vehicles | offered req/s | achieved req/s | ok | 503 "
-          "| other errors | p50 ms | p90 ms | p99 ms | max ms | targets/s |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| other errors | p50 ms | p90 ms | p99 ms | max ms | targets/s | server cores "
+          "| client cores |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for x in rows:
         cols = [x["sessions"], f"{x['rate']:g}", x["vehicles"], f"{x['offered']:.0f}",
                 f"{x['achieved']:.1f}", x["ok"], x["shed"], x["other"]]  # fmt: skip
         cols += ["-" if x[k] is None else f"{x[k]:.1f}" for k in ("p50", "p90", "p99", "max")]
-        cols.append(f"{x['targets_s']:.0f}")
+        cols += [f"{x['targets_s']:.0f}", f"{x['server_cores']:.2f}", f"{x['client_cores']:.2f}"]
         print("| " + " | ".join(str(c) for c in cols) + " |")
 
 

@@ -3,7 +3,9 @@
 Both hold one connection pool to one service URL; ``predict`` is the stateless (or
 one-shot) call, ``session`` a sequence of snapshots over HTTP or the WebSocket stream
 with the resume logic of :mod:`citf_client.session`. ``api_key`` is sent as
-``Authorization: Bearer KEY`` on every request and stream handshake.
+``Authorization: Bearer KEY`` on every request and stream handshake. Answers come
+uncompressed unless ``compress``: gzip costs the server about a rendering's time again
+per answer, worth it on a slow link only (docs/performance.md, Rendering).
 """
 
 from __future__ import annotations
@@ -47,8 +49,10 @@ def check_url(url: str) -> str:
     return url
 
 
-def _headers(api_key: str | None) -> dict[str, str]:
-    return {"Authorization": f"Bearer {api_key}"} if api_key else {}
+def _headers(api_key: str | None, compress: bool = False) -> dict[str, str]:
+    """The headers of every request: the key, and whether answers may be gzipped."""
+    headers = {"Accept-Encoding": "gzip" if compress else "identity"}
+    return headers | ({"Authorization": f"Bearer {api_key}"} if api_key else {})
 
 
 def _predict_body(
@@ -72,10 +76,11 @@ class CitfClient:
     def __init__(
         self, url: str, *, api_key: str | None = None, timeout_s: float = 10.0,
         limits: httpx.Limits | None = None, http_transport: httpx.BaseTransport | None = None,
+        compress: bool = False,
     ) -> None:  # fmt: skip
         """``http_transport``: httpx's, e.g. ``httpx.MockTransport`` in tests."""
         self.url, self.timeout_s = check_url(url), _check_timeout(timeout_s)
-        self.headers = _headers(api_key)
+        self.headers = _headers(api_key, compress)
         self.http = httpx.Client(base_url=url, timeout=timeout_s, headers=self.headers,
                                  transport=http_transport,
                                  limits=limits or DEFAULT_LIMITS)  # fmt: skip
@@ -128,12 +133,12 @@ class AsyncCitfClient:
     def __init__(
         self, url: str, *, api_key: str | None = None, timeout_s: float = 10.0,
         limits: httpx.Limits | None = None,
-        http_transport: httpx.AsyncBaseTransport | None = None,
+        http_transport: httpx.AsyncBaseTransport | None = None, compress: bool = False,
     ) -> None:  # fmt: skip
         """``http_transport``: httpx's, e.g. ``httpx.ASGITransport(app)`` for an in-process
         app."""
         self.url, self.timeout_s = check_url(url), _check_timeout(timeout_s)
-        self.headers = _headers(api_key)
+        self.headers = _headers(api_key, compress)
         self.http = httpx.AsyncClient(base_url=url, timeout=timeout_s, headers=self.headers,
                                       transport=http_transport,
                                       limits=limits or DEFAULT_LIMITS)  # fmt: skip

@@ -18,6 +18,7 @@ from typing import Any, Protocol
 from urllib.parse import quote
 
 import httpx
+import orjson
 import websockets
 import websockets.sync.client as ws_sync
 from websockets.asyncio.client import ClientConnection, connect
@@ -188,8 +189,10 @@ def ws_answer(text: str | bytes, latency_s: float, replica: str | None) -> Answe
 
 
 def json_or_none(content: bytes) -> dict[str, Any] | None:
+    """The answer's JSON object, None if it is none. orjson: a 30-vehicle answer of every
+    path is ~0.7 MB, and the standard library's parser was most of a replay's CPU."""
     try:
-        value = json.loads(content)
+        value = orjson.loads(content)
     except ValueError:
         return None  # e.g. nginx's HTML 502 page
     return value if isinstance(value, dict) else None

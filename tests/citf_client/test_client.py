@@ -15,6 +15,7 @@ from citf_client import (
     Prediction,
     Vehicle,
 )
+from citf_client.models import vehicle_dicts
 from tests.citf_client.conftest import road, snapshots
 
 
@@ -115,6 +116,22 @@ def test_the_api_key_goes_with_every_request_and_handshake() -> None:
     assert seen == ["Bearer s3cret"]
     ws = client.session(transport="ws").transport
     assert ws.headers["Authorization"] == "Bearer s3cret"  # type: ignore[attr-defined]
+
+
+def test_answers_come_uncompressed_unless_compress_is_asked(server_url: str) -> None:
+    """Gzip costs the server a rendering's time again per answer: off by default, and the
+    answer parsed the same either way."""
+    bodies = []
+    for compress in (False, True):
+        with CitfClient(server_url, compress=compress) as client:
+            r = client.http.post(
+                "/v1/predict",
+                json={"timestamp": 3.2, "vehicles": vehicle_dicts([with_history(1, 0.0)])},
+            )
+            assert r.status_code == 200
+            assert r.headers.get("content-encoding") == ("gzip" if compress else None)
+            bodies.append(client.predict(3.2, [with_history(1, 0.0)]))
+    assert bodies[0].objects == bodies[1].objects
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,78 @@
+"""The scene model's forward at several decoder widths, as the service runs it, interleaved.
+
+    .venv/bin/python bench/sizes.py [--decoder-dims 92 64 48] [--ablation C]
+                                    [--samples data/cv/us101] [--scenes 1 4 16]
+                                    [--repeats 40]
+
+For each width an untrained ``citf-scene`` of the shipped ablation (every other size the
+default) is exported with ``model.onnx`` and loaded as the service loads it: ONNX Runtime
+in two single-thread parts (``CITF_INFERENCE_PARTS=2``) and in one session of two
+threads. On S real frames of 30-40 vehicles (every target of each frame), the forms are
+timed in rounds (``runtimes._time_blocks``); prints the median ms, the parameters and the
+MFLOP of one forward. Weights do not change the cost, so untrained models measure it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+import tempfile
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from runtimes import _time_blocks  # the bench folder is not a package
+from scene import _scene_args, dense_frames
+
+from citf_core.model import build_model, export_model, load_exported
+from citf_core.model.config import CITFConfig
+from citf_core.model.flops import forward_flops
+from citf_core.model.inputs import predict
+from citf_core.runtime import flush_subnormals
+from citf_core.sampling.shards import load_all_splits
+from citf_core.scene import concat_scenes
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--decoder-dims", type=int, nargs="+", default=[92, 64, 48])
+    parser.add_argument("--ablation", default="C")
+    parser.add_argument("--samples", type=Path, default=Path("data/cv/us101"))
+    parser.add_argument("--scenes", type=int, nargs="+", default=[1, 4, 16])
+    parser.add_argument("--repeats", type=int, default=40)
+    args = parser.parse_args()
+    torch.set_num_threads(1)  # the service's CITF_TORCH_THREADS
+    flush_subnormals()
+    samples = load_all_splits(args.samples)
+    frames = dense_frames(samples)
+    folder = Path(tempfile.mkdtemp())
+    forms: dict[str, torch.nn.Module] = {}
+    eager: dict[int, torch.nn.Module] = {}
+    for dim in args.decoder_dims:
+        torch.manual_seed(0)
+        config = CITFConfig.ablation(args.ablation, decoder_dim=dim).to_dict()
+        eager[dim] = build_model("citf-scene", config).eval()
+        out = export_model(eager[dim], folder / str(dim), onnx=True)
+        forms[f"{dim}, 2 parts"] = load_exported(out, runtime="onnx", threads=1).split_rows(2).module
+        forms[f"{dim}, 2 threads"] = load_exported(out, runtime="onnx", threads=2).module
+    one = samples.scene_batch(frames[0])
+    print(f"Model {args.ablation}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
+    print("| decoder_dim | parameters | MFLOP (first frame) |\n|---:|---:|---:|")
+    for dim, model in eager.items():
+        flops = forward_flops(model, _scene_args(one)).total / 1e6
+        print(f"| {dim} | {sum(p.numel() for p in model.parameters()):,} | {flops:.0f} |")
+    print("\n| frames | targets | " + " | ".join(f"{k} ms" for k in forms) + " |")
+    print("|---:|---:|" + "---:|" * len(forms))
+    for count in args.scenes:
+        batch = concat_scenes([samples.scene_batch(f) for f in frames[:count]])
+        calls = {k: functools.partial(predict, m, batch) for k, m in forms.items()}
+        with torch.no_grad():
+            ms = _time_blocks(calls, args.repeats)
+        cells = " | ".join(f"{ms[k]:.2f}" for k in forms)
+        print(f"| {count} | {batch.size} | {cells} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
