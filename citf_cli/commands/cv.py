@@ -41,6 +41,14 @@ def register(sub: Any) -> None:
         "intervals (two runs of this protocol: all folds, or the --run-folds both scored); "
         "--out names a JSON file then",
     )
+    p.add_argument(
+        "--selection",
+        type=Path,
+        metavar="RUN",
+        help="instead of running: RUN's fold models scored again with the path of other "
+        "rules (most probable, the maneuver that happened, the mixture mean, the nearest), "
+        "over CV with paired intervals (all folds or --run-folds); --out names a JSON file",
+    )
     p.add_argument("--folds", type=int, default=None, help="k (default: the protocol's)")
     p.add_argument(
         "--run-folds",
@@ -90,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.compare is not None:
         return _compare(args)
+    if args.selection is not None:
+        return _selection(args)
     if args.recipe is None or args.out is None:
         raise CliError("give --recipe and --out (or --compare RUN_A RUN_B)")
     if args.jobs < 1 or args.threads < 1:
@@ -145,6 +155,31 @@ def _compare(args: argparse.Namespace) -> int:
     print(markdown_comparison(report))
     if args.out is not None:
         write_comparison(report, args.out)
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _selection(args: argparse.Namespace) -> int:
+    """``citf cv --selection RUN``: the choice among the modes, rule by rule."""
+    from citf_core.crossval import Protocol
+    from citf_core.crossval.selection import markdown_selection, selection_report, write_selection
+    from citf_core.runtime import limit_blas_threads
+
+    if args.recipe is not None:
+        raise CliError("--selection reads a finished run: give no --recipe")
+    if not args.protocol.is_file():
+        raise CliError(f"--protocol {args.protocol}: no such file")
+    if not args.selection.is_dir():
+        raise CliError(f"--selection {args.selection}: no such run folder")
+    limit_blas_threads(args.threads)
+    try:
+        protocol = Protocol.from_file(args.protocol, folds=args.folds)
+        report = selection_report(protocol, args.selection, _fold_list(args.run_folds))
+    except (ValueError, TypeError, KeyError, OSError) as exc:
+        raise CliError(one_line(exc)) from exc
+    print(markdown_selection(report))
+    if args.out is not None:
+        write_selection(report, args.out)
         print(f"wrote {args.out}")
     return 0
 

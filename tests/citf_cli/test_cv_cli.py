@@ -10,6 +10,7 @@ import pytest
 
 from citf_cli.main import main
 from tests.citf_core.crossval.test_run import domains
+from tests.citf_core.training.conftest import TINY_CITF
 
 __all__ = ["domains"]
 
@@ -113,9 +114,34 @@ def test_compare_prints_and_writes_the_paired_ratios(
     assert "screening on folds [1] only" in capsys.readouterr().out
 
 
+def test_selection_prints_and_writes_each_rules_ratios(
+    domains: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    protocol = str(_protocol_file(domains, tmp_path))
+    recipe = tmp_path / "tiny.json"
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    recipe.write_text(json.dumps({"model": "citf", "stages": [{"data": ["real"], "train": train}]}))
+    run = tmp_path / "tiny"
+    cv = ["cv", "--protocol", protocol]
+    assert main([*cv, "--recipe", str(recipe), "--out", str(run), "--run-folds", "0"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "selection.json"
+    assert main([*cv, "--selection", str(run), "--run-folds", "0", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| most_probable |" in printed and "| nearest |" in printed
+    assert json.loads(out.read_text())["folds"] == [0]
+    assert main([*cv, "--selection", str(run)]) == 2  # folds 1 and 2 were not run
+    assert "fold 1 has no result" in capsys.readouterr().err
+    assert main([*cv, "--recipe", "ca", "--out", str(tmp_path / "ca")]) == 0
+    assert main([*cv, "--selection", str(tmp_path / "ca")]) == 2
+    assert "has no fold models" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
+        (["--selection", "missing"], "no such run folder"),
+        (["--selection", ".", "--recipe", "cv"], "give no --recipe"),
         (["--compare", "missing", "missing"], "no such run folder"),
         (["--compare", ".", ".", "--recipe", "cv"], "give no --recipe"),
         ([], "give --recipe and --out"),
