@@ -24,7 +24,7 @@ import torch
 from torch import Tensor
 
 from citf_core.batch import LONGITUDINAL_MANEUVERS, Batch
-from citf_core.crossval.data import DomainData, load_domain, subset
+from citf_core.crossval.data import load_domain, subset
 from citf_core.crossval.fold import RESULT_FILE, fold_dir, per_recording, run_checkpoint
 from citf_core.crossval.protocol import Protocol
 from citf_core.crossval.report import by_group, load_result
@@ -34,6 +34,7 @@ from citf_core.evaluation.metrics import HORIZONS_S
 from citf_core.model.inputs import predict, wants_scene
 from citf_core.model.prediction import Prediction
 from citf_core.reporting.cv_tables import interval_text
+from citf_core.sampling.shards import SampleTensors
 from citf_core.scene import SceneBatch
 
 RULES = ("most_probable", "true_maneuver", "mixture_mean", "nearest")
@@ -74,11 +75,11 @@ def as_one_mode(pred: Prediction, weights: Tensor) -> Prediction:
     )
 
 
-def _fold_stats(
-    model: torch.nn.Module, domain: DomainData, fold: int, dt_s: float
-) -> dict[str, np.ndarray]:
-    """Per rule (W, S) statistics on the fold's held-out windows of ``domain``."""
-    test = subset(domain.samples, domain.windows([fold]))
+def _fold_stats(model: torch.nn.Module, test: SampleTensors) -> dict[str, np.ndarray]:
+    """Per rule (W, S) statistics of ``model`` on the windows ``test``."""
+    from citf_core.model.registry import model_config
+
+    dt_s = float(model_config(model).dt_s)
     scene = wants_scene(model)
     rows: dict[str, list[np.ndarray]] = {r: [] for r in RULES}
     model.eval()
@@ -97,7 +98,7 @@ def _fold_stats(
 
 
 def selection_report(
-    protocol: Protocol, run: Path, folds: list[int] | None = None, dt_s: float = 0.2
+    protocol: Protocol, run: Path, folds: list[int] | None = None
 ) -> dict[str, Any]:
     """Per domain and rule: RMSE per horizon and ADE over CV on the same windows, with
     paired intervals, over ``folds`` of ``run`` (None: all; each must have a result)."""
@@ -117,13 +118,12 @@ def selection_report(
         model = load_checkpoint(run_checkpoint(run, f)).model
         recorded = load_result(fold_dir(run, f) / RESULT_FILE)
         for d in data:
-            by_rule = _fold_stats(model, d, f, dt_s)
             test = subset(d.samples, d.windows([f]))
-            for rule, s in by_rule.items():
-                recordings, per_rec = per_recording(s, test.recording)
-                sums[d.name][rule].append(per_rec)
+            recordings = np.unique(test.recording)
             if not np.array_equal(recordings, recorded[f"{d.name}/recordings"]):
                 raise ValueError(f"{run}: fold {f} scored other {d.name} recordings")
+            for rule, stats in _fold_stats(model, test).items():
+                sums[d.name][rule].append(per_recording(stats, test.recording)[1])
             names[d.name].append(recordings)
             reference[d.name].append(recorded[f"{d.name}/reference"])
     domains: dict[str, Any] = {}
@@ -131,13 +131,13 @@ def selection_report(
         all_names = np.concatenate(names[spec.name])
         groups, ref = by_group(all_names, np.concatenate(reference[spec.name]), spec.group_regex)
         counts = draw_counts(len(groups), protocol.draws, protocol.seed)
-        rules = {}
+        rules, points = {}, {}
         for rule in RULES:
             _, stats = by_group(all_names, np.concatenate(sums[spec.name][rule]), spec.group_regex)
             report = bootstrap_report(stats, counts, protocol.level, reference=ref)
             ratio = report["ratio_to_reference"]
             rules[rule] = {"rmse_m": ratio["rmse_m"], "ade_m": ratio["ade_m"]}
-            points = report["points_at_horizon"]
+            points = report["points_at_horizon"]  # the same windows for every rule
         domains[spec.name] = {"groups": len(groups), "points_at_horizon": points, "rules": rules}
     return {"run": str(run), "folds": folds, "level": protocol.level, "domains": domains}
 

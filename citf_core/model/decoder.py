@@ -16,12 +16,12 @@ heads within our budgets: every real-recipe CITF without it scored exactly the s
 With ``maneuver_neighbors`` they also read :class:`NeighbourContext`'s summary of the
 target's neighbours.
 
-**Choice (mode head):** the paper weights mode (M_p, M_v) by P(M_p) P(M_v), so the most
-probable path is that of the most probable maneuver. With ``mode_head`` a third head,
-reading what the maneuver heads read, gives the 9 mode probabilities itself, trained to
-name the mode whose path lies nearest the future (training/loss.py): a wrong maneuver
-whose path is still near then costs nothing, and the most probable path is the one
-expected nearest. The maneuver probabilities keep their meaning either way.
+**Option (mode head, off by default):** the paper weights mode (M_p, M_v) by P(M_p)
+P(M_v), so the most probable path is that of the most probable maneuver. With
+``mode_head`` a third head, reading what the maneuver heads read, gives the 9 mode
+probabilities itself, trained to name the mode whose path lies nearest the future
+(training/loss.py), so that the most probable path is the one expected nearest; the
+maneuver probabilities keep their meaning. Screened worse on the highway (docs/results.md).
 
 Shapes: B targets, H history tokens, F future steps, M modes, d the decoder width, K
 neighbour slots.
