@@ -253,6 +253,11 @@ def run_fold(
         model = load_checkpoint(chosen).model
     elif recipe.reuses_run:
         model = load_checkpoint(run_checkpoint(Path(recipe.model), fold)).model
+    elif recipe.members:
+        from citf_core.model.ensemble import Ensemble
+
+        runs = [Path(m) for m in recipe.members]
+        model = Ensemble([load_checkpoint(run_checkpoint(r, fold)).model for r in runs])
     else:
         model = _untrained(recipe.model)
     train_s = time.monotonic() - start

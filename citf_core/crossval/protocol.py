@@ -14,6 +14,7 @@ from citf_core.model.registry import TRAINABLE_KINDS
 from citf_core.training.config import TrainConfig
 
 PHYSICS_KINDS = ("cv", "ca", "idm")
+ENSEMBLE = "ensemble"  # a recipe's model: its members' fold models, combined
 RUN_RECIPE_FILE = "recipe.json"  # what marks a folder as a cross-validation run
 REAL = "real"  # a stage's data entry: the fold's training recordings of every domain
 SELECTIONS = ("best", "last")
@@ -165,7 +166,9 @@ class Recipe:
     ``"derived": ["mirror"]``. ``train_share``: the share of each domain's training
     recording groups a fold trains on (drawn per fold, seeded; the paper's 25 % data
     experiment), their derived copies with them. A ``model`` that is a cross-validation
-    run's folder scores that run's fold models again, each on its own fold."""
+    run's folder scores that run's fold models again, each on its own fold; ``model``
+    "ensemble" scores, in each fold, the :class:`~citf_core.model.ensemble.Ensemble` of
+    the fold models of the runs ``members``."""
 
     name: str
     model: str
@@ -174,9 +177,21 @@ class Recipe:
     train_domains: tuple[str, ...] | None = None
     derived: tuple[str, ...] = ()
     train_share: float = 1.0
+    members: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.model not in (*PHYSICS_KINDS, *TRAINABLE_KINDS) and not Path(self.model).exists():
+        if (self.model == ENSEMBLE) != bool(self.members):
+            raise ValueError(
+                f"recipe {self.name}: 'members' (cross-validation runs) go with model "
+                f"'{ENSEMBLE}', and it needs them"
+            )
+        for run in self.members:
+            if not is_cv_run(run):
+                raise ValueError(f"recipe {self.name}: member {run} is not a cross-validation run")
+        if len(self.members) == 1:
+            raise ValueError(f"recipe {self.name}: an ensemble needs at least two members")
+        known = (*PHYSICS_KINDS, *TRAINABLE_KINDS, ENSEMBLE)
+        if self.model not in known and not Path(self.model).exists():
             raise ValueError(
                 f"recipe {self.name}: model must be one of {[*PHYSICS_KINDS, *TRAINABLE_KINDS]} "
                 "or an exported model folder or checkpoint"
@@ -236,6 +251,7 @@ class Recipe:
                 "mirror",
                 "derived",
                 "train_share",
+                "members",
             },
             str(path),
         )
@@ -252,6 +268,9 @@ class Recipe:
             except ValueError as exc:
                 raise ValueError(f"{path}: stage {i}: {exc}") from exc
         domains = data.pop("train_domains", None)
+        members = data.pop("members", [])
+        if not isinstance(members, list) or not all(isinstance(m, str) for m in members):
+            raise ValueError(f"{path}: members must be a list of run folders")
         derived = _derived_kinds(data.pop("derived", []), data.pop("mirror", False), path)
         return Recipe(
             name=str(data.pop("name", path.stem)),
@@ -259,6 +278,7 @@ class Recipe:
             stages=tuple(stages),
             train_domains=None if domains is None else tuple(domains),
             derived=derived,
+            members=tuple(members),
             **data,
         )
 
@@ -271,4 +291,5 @@ class Recipe:
             "derived": list(self.derived),
             "train_share": self.train_share,
             "stages": [{"data": list(s.data), "train": s.train} for s in self.stages],
+            **({"members": list(self.members)} if self.members else {}),
         }

@@ -42,6 +42,8 @@ def _check(
         )
     if recipe.reuses_run:
         _check_reused_run(Path(recipe.model), domains, folds)
+    for member in recipe.members:
+        _check_reused_run(Path(member), domains, folds)
     if recipe.trained and recipe.select == "best" and protocol.folds < 3:
         raise ValueError("select 'best' holds out an inner fold: it needs at least 3 folds")
     extra = [Path(e) for s in recipe.stages for e in s.data if e != REAL]

@@ -300,3 +300,42 @@ def test_a_recipe_file_names_its_share_of_training_data(tmp_path: Path) -> None:
         path.write_text(json.dumps({"model": "citf", "stages": stages, "train_share": bad}))
         with pytest.raises(ValueError, match=r"train_share must be in \(0, 1\]"):
             Recipe.from_spec(str(path))
+
+
+def test_an_ensemble_recipe_scores_its_members_fold_models_combined(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    protocol = _protocol(domains)
+    runs = []
+    for seed in (0, 1):
+        train = {"epochs": 1, "batch_size": 16, "threads": 1, "seed": seed}
+        recipe = Recipe("tiny", "citf", (Stage(("real",), {**train, "model_config": TINY_CITF}),))
+        runs.append(run_cv(protocol, recipe, tmp_path / f"seed{seed}", folds=[0]))
+    a, b = str(tmp_path / "seed0"), str(tmp_path / "seed1")
+    path = tmp_path / "ensemble.json"
+    path.write_text(json.dumps({"name": "pair", "model": "ensemble", "members": [a, b]}))
+    pair = Recipe.from_spec(str(path))
+    assert pair.members == (a, b) and not pair.trained and not pair.reuses_run
+    report = run_cv(protocol, pair, tmp_path / "pair", folds=[0])
+    assert report["recipe"]["members"] == [a, b]
+    assert not (fold_dir(tmp_path / "pair", 0) / "stage-0").exists()  # nothing trained
+    ade = [r["domains"]["highway"]["metrics"]["ade_m"]["value"] for r in runs]
+    mine = report["domains"]["highway"]["metrics"]["ade_m"]["value"]
+    assert mine not in ade and mine <= max(ade)  # the mean path errs less than the worse
+    same = run_cv(protocol, Recipe("twice", "ensemble", members=(a, a)), tmp_path / "aa", [0])
+    for name in ("highway", "urban"):  # a model with itself is that model
+        assert same["domains"][name]["metrics"]["ade_m"]["value"] == pytest.approx(
+            runs[0]["domains"][name]["metrics"]["ade_m"]["value"], rel=1e-5
+        )
+    with pytest.raises(ValueError, match="fold 1 has no finished model"):
+        run_cv(protocol, pair, tmp_path / "pair1", folds=[1])
+    for body, match in (
+        ({"model": "ensemble"}, "needs them"),
+        ({"model": "ensemble", "members": [a]}, "at least two members"),
+        ({"model": "ensemble", "members": [a, str(tmp_path)]}, "not a cross-validation run"),
+        ({"model": "cv", "members": [a, b]}, "go with model 'ensemble'"),
+        ({"model": "ensemble", "members": a}, "list of run folders"),
+    ):
+        path.write_text(json.dumps(body))
+        with pytest.raises(ValueError, match=match):
+            Recipe.from_spec(str(path))
