@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 from typing import Any
 
@@ -137,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     """``citf cv --compare A B``: the paired ratio report, printed and written to --out."""
     from citf_core.crossval import Protocol
-    from citf_core.crossval.compare import compare_runs, markdown_comparison, write_comparison
+    from citf_core.crossval.compare import compare_runs, markdown_comparison
 
     if args.recipe is not None:
         raise CliError("--compare reads two finished runs: give no --recipe")
@@ -152,17 +153,23 @@ def _compare(args: argparse.Namespace) -> int:
         report = compare_runs(protocol, run_a, run_b, folds=_fold_list(args.run_folds))
     except (ValueError, TypeError, KeyError) as exc:
         raise CliError(one_line(exc)) from exc
-    print(markdown_comparison(report))
-    if args.out is not None:
-        write_comparison(report, args.out)
-        print(f"wrote {args.out}")
+    return _emit(markdown_comparison(report), report, args.out)
+
+
+def _emit(text: str, report: dict[str, Any], out: Path | None) -> int:
+    """Print a report's table; with ``out``, write the report there as JSON too."""
+    print(text)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {out}")
     return 0
 
 
 def _selection(args: argparse.Namespace) -> int:
     """``citf cv --selection RUN``: the choice among the modes, rule by rule."""
     from citf_core.crossval import Protocol
-    from citf_core.crossval.selection import markdown_selection, selection_report, write_selection
+    from citf_core.crossval.selection import markdown_selection, selection_report
     from citf_core.runtime import limit_blas_threads
 
     if args.recipe is not None:
@@ -177,11 +184,7 @@ def _selection(args: argparse.Namespace) -> int:
         report = selection_report(protocol, args.selection, _fold_list(args.run_folds))
     except (ValueError, TypeError, KeyError, OSError) as exc:
         raise CliError(one_line(exc)) from exc
-    print(markdown_selection(report))
-    if args.out is not None:
-        write_selection(report, args.out)
-        print(f"wrote {args.out}")
-    return 0
+    return _emit(markdown_selection(report), report, args.out)
 
 
 def _final(args: argparse.Namespace) -> int:

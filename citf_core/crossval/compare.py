@@ -9,7 +9,6 @@ spread of the scenes they share.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -90,7 +89,3 @@ def markdown_comparison(report: dict[str, Any]) -> str:
             f"  ADE {interval_text(r['ade_m'], 3)}, FDE {interval_text(r['fde_m'], 3)}"
         )
     return "\n".join(lines)
-
-
-def write_comparison(report: dict[str, Any], path: Path) -> None:
-    path.write_text(json.dumps(report, indent=2) + "\n")

@@ -15,7 +15,6 @@ recorded reference), with the protocol's paired bootstrap over recording groups:
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -161,8 +160,3 @@ def markdown_selection(report: dict[str, Any]) -> str:
             rmse = " / ".join(interval_text(r["rmse_m"][str(h)], 3) for h in HORIZONS_S)
             lines.append(f"| {rule} | {rmse} | {interval_text(r['ade_m'], 3)} |")
     return "\n".join(lines)
-
-
-def write_selection(report: dict[str, Any], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2) + "\n")
