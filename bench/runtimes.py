@@ -38,7 +38,7 @@ from citf_core.model import load_exported
 from citf_core.model.inputs import predict
 from citf_core.model.onnx_program import ONNX_FILE, OnnxModel, session_options
 from citf_core.runtime import flush_subnormals
-from citf_core.sampling.shards import load_all_splits
+from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.scene import SceneBatch, concat_scenes
 
 
@@ -78,17 +78,29 @@ def main() -> None:
         .module,
     }
     print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
+    print_times(forms, samples, frames, args.scenes, args.repeats)
+    if args.profile:
+        _profile(args.model, samples.scene_batch(frames[0]), h)
+
+
+def print_times(
+    forms: dict[str, torch.nn.Module],
+    samples: SampleTensors,
+    frames: list[torch.Tensor],
+    scenes: list[int],
+    repeats: int,
+) -> None:
+    """A markdown table of each form's median ms on the first S frames side by side, for
+    each S of ``scenes``, the forms timed in rounds (:func:`_time_blocks`)."""
     print("| frames | targets | " + " | ".join(f"{k} ms" for k in forms) + " |")
     print("|---:|---:|" + "---:|" * len(forms))
-    for count in args.scenes:
+    for count in scenes:
         batch = concat_scenes([samples.scene_batch(f) for f in frames[:count]])
         calls = {k: functools.partial(predict, m, batch) for k, m in forms.items()}
         with torch.no_grad():
-            ms = _time_blocks(calls, args.repeats)
+            ms = _time_blocks(calls, repeats)
         cells = " | ".join(f"{ms[k]:.2f}" for k in forms)
         print(f"| {count} | {batch.size} | {cells} |", flush=True)
-    if args.profile:
-        _profile(args.model, samples.scene_batch(frames[0]), h)
 
 
 def _time_blocks(

@@ -8,14 +8,13 @@ For each width an untrained ``citf-scene`` of the shipped ablation (every other 
 default) is exported with ``model.onnx`` and loaded as the service loads it: ONNX Runtime
 in two single-thread parts (``CITF_INFERENCE_PARTS=2``) and in one session of two
 threads. On S real frames of 30-40 vehicles (every target of each frame), the forms are
-timed in rounds (``runtimes._time_blocks``); prints the median ms, the parameters and the
+timed in rounds (``runtimes.print_times``); prints the median ms, the parameters and the
 MFLOP of one forward. Weights do not change the cost, so untrained models measure it.
 """
 
 from __future__ import annotations
 
 import argparse
-import functools
 import sys
 import tempfile
 from pathlib import Path
@@ -23,16 +22,14 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from runtimes import _time_blocks  # the bench folder is not a package
+from runtimes import print_times  # the bench folder is not a package
 from scene import _scene_args, dense_frames
 
 from citf_core.model import build_model, export_model, load_exported
 from citf_core.model.config import CITFConfig
 from citf_core.model.flops import forward_flops
-from citf_core.model.inputs import predict
 from citf_core.runtime import flush_subnormals
 from citf_core.sampling.shards import load_all_splits
-from citf_core.scene import concat_scenes
 
 
 def main() -> None:
@@ -55,7 +52,9 @@ def main() -> None:
         config = CITFConfig.ablation(args.ablation, decoder_dim=dim).to_dict()
         eager[dim] = build_model("citf-scene", config).eval()
         out = export_model(eager[dim], folder / str(dim), onnx=True)
-        forms[f"{dim}, 2 parts"] = load_exported(out, runtime="onnx", threads=1).split_rows(2).module
+        forms[f"{dim}, 2 parts"] = (
+            load_exported(out, runtime="onnx", threads=1).split_rows(2).module
+        )
         forms[f"{dim}, 2 threads"] = load_exported(out, runtime="onnx", threads=2).module
     one = samples.scene_batch(frames[0])
     print(f"Model {args.ablation}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
@@ -63,15 +62,8 @@ def main() -> None:
     for dim, model in eager.items():
         flops = forward_flops(model, _scene_args(one)).total / 1e6
         print(f"| {dim} | {sum(p.numel() for p in model.parameters()):,} | {flops:.0f} |")
-    print("\n| frames | targets | " + " | ".join(f"{k} ms" for k in forms) + " |")
-    print("|---:|---:|" + "---:|" * len(forms))
-    for count in args.scenes:
-        batch = concat_scenes([samples.scene_batch(f) for f in frames[:count]])
-        calls = {k: functools.partial(predict, m, batch) for k, m in forms.items()}
-        with torch.no_grad():
-            ms = _time_blocks(calls, args.repeats)
-        cells = " | ".join(f"{ms[k]:.2f}" for k in forms)
-        print(f"| {count} | {batch.size} | {cells} |", flush=True)
+    print()
+    print_times(forms, samples, frames, args.scenes, args.repeats)
 
 
 if __name__ == "__main__":
