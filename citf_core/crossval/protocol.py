@@ -193,7 +193,7 @@ class Recipe:
         known = (*PHYSICS_KINDS, *TRAINABLE_KINDS, ENSEMBLE)
         if self.model not in known and not Path(self.model).exists():
             raise ValueError(
-                f"recipe {self.name}: model must be one of {[*PHYSICS_KINDS, *TRAINABLE_KINDS]} "
+                f"recipe {self.name}: model must be one of {list(known)} "
                 "or an exported model folder or checkpoint"
             )
         unknown = [k for k in self.derived if k not in DERIVED_KINDS]

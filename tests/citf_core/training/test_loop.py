@@ -150,15 +150,15 @@ def test_a_mode_head_is_trained_toward_the_nearest_path(samples_dir: Path, tmp_p
     for b in range(16):
         seen = batch.future_mask[b]
         errors = [
-            float((pred.mu_m[b, m][seen] - batch.future_xy_m[b][seen]).pow(2).sum())
+            float((pred.mu_m[b, m][seen] - batch.future_xy_m[b][seen]).pow(2).sum().detach())
             for m in range(9)
         ]
         assert int(nearest[b]) == min(range(9), key=errors.__getitem__)
     loss, parts = MultiTaskLoss(mode_head=True)(pred, batch)
     _, plain = MultiTaskLoss()(pred, batch)
     want = -torch.log(pred.mode_prob[torch.arange(16), nearest]).mean()
-    assert parts["ce_mode"] == pytest.approx(float(want), rel=1e-5)
-    assert parts["ce"] == pytest.approx(plain["ce"] + float(want), rel=1e-5)
+    assert parts["ce_mode"] == pytest.approx(float(want.detach()), rel=1e-5)
+    assert parts["ce"] == pytest.approx(plain["ce"] + float(want.detach()), rel=1e-5)
     loss.backward()
     head = model.decoder.modes
     assert head is not None and head.weight.grad is not None
