@@ -172,6 +172,13 @@ def run_checkpoint(run_dir: Path, fold: int) -> Path:
     return chosen
 
 
+def run_model(run_dir: Path, fold: int) -> torch.nn.Module:
+    """The model of :func:`run_checkpoint`, loaded."""
+    from citf_core.model.checkpoint import load_checkpoint
+
+    return load_checkpoint(run_checkpoint(run_dir, fold)).model
+
+
 def _untrained(spec: str) -> torch.nn.Module:
     """A physics baseline by name, or a model trained elsewhere (folder or checkpoint)."""
     from citf_core.evaluation.run import load_any_model
@@ -252,12 +259,11 @@ def run_fold(
         assert chosen is not None  # a trained recipe has a stage on the folds
         model = load_checkpoint(chosen).model
     elif recipe.reuses_run:
-        model = load_checkpoint(run_checkpoint(Path(recipe.model), fold)).model
+        model = run_model(Path(recipe.model), fold)
     elif recipe.members:
         from citf_core.model.ensemble import Ensemble
 
-        runs = [Path(m) for m in recipe.members]
-        model = Ensemble([load_checkpoint(run_checkpoint(r, fold)).model for r in runs])
+        model = Ensemble([run_model(Path(m), fold) for m in recipe.members])
     else:
         model = _untrained(recipe.model)
     train_s = time.monotonic() - start

@@ -22,9 +22,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from citf_core.batch import LONGITUDINAL_MANEUVERS, Batch
+from citf_core.batch import Batch
 from citf_core.crossval.data import load_domain, subset
-from citf_core.crossval.fold import RESULT_FILE, fold_dir, per_recording, run_checkpoint
+from citf_core.crossval.fold import EVAL_BATCH, RESULT_FILE, fold_dir, per_recording, run_model
 from citf_core.crossval.protocol import Protocol
 from citf_core.crossval.report import by_group, load_result
 from citf_core.evaluation.accumulate import target_stats
@@ -35,25 +35,25 @@ from citf_core.model.prediction import Prediction
 from citf_core.reporting.cv_tables import interval_text
 from citf_core.sampling.shards import SampleTensors
 from citf_core.scene import SceneBatch
+from citf_core.training.loss import nearest_mode, true_mode
 
 RULES = ("most_probable", "true_maneuver", "mixture_mean", "nearest")
-EVAL_BATCH = 512
 
 
 def rule_modes(pred: Prediction, batch: Batch | SceneBatch) -> dict[str, Tensor]:
-    """Per rule (B, M) weights of the modes that make its path: one-hot but for the mean."""
-    assert batch.future_xy_m is not None and batch.future_mask is not None
-    assert batch.lateral is not None and batch.longitudinal is not None
-    m = pred.n_modes
-    sq = (pred.mu_m - batch.future_xy_m[:, None]).pow(2).sum(dim=-1)  # (B, M, F)
-    sse = (sq * batch.future_mask[:, None].to(sq.dtype)).sum(dim=-1)
-    true = batch.lateral * len(LONGITUDINAL_MANEUVERS) + batch.longitudinal if m > 1 else None
-    one_hot = torch.nn.functional.one_hot
+    """Per rule (B, M) weights of the modes that make its path: one-hot but for the mean.
+    The maneuver's mode and the nearest are the training loss's (``true_mode``,
+    ``nearest_mode``)."""
+    m, dtype = pred.n_modes, pred.mode_prob.dtype
+
+    def one_hot(index: Tensor) -> Tensor:
+        return torch.nn.functional.one_hot(index, m).to(dtype)
+
     return {
-        "most_probable": one_hot(pred.mode_prob.argmax(dim=1), m).to(sq.dtype),
-        "true_maneuver": one_hot(true, m).to(sq.dtype) if true is not None else pred.mode_prob,
+        "most_probable": one_hot(pred.mode_prob.argmax(dim=1)),
+        "true_maneuver": one_hot(true_mode(pred, batch)[3]),
         "mixture_mean": pred.mode_prob,
-        "nearest": one_hot(sse.argmin(dim=1), m).to(sq.dtype),
+        "nearest": one_hot(nearest_mode(pred, batch)),
     }
 
 
@@ -101,8 +101,6 @@ def selection_report(
 ) -> dict[str, Any]:
     """Per domain and rule: RMSE per horizon and ADE over CV on the same windows, with
     paired intervals, over ``folds`` of ``run`` (None: all; each must have a result)."""
-    from citf_core.model.checkpoint import load_checkpoint
-
     folds = list(range(protocol.folds)) if folds is None else sorted(folds)
     for f in folds:
         if not 0 <= f < protocol.folds:
@@ -114,7 +112,7 @@ def selection_report(
     sums: dict[str, dict[str, list[np.ndarray]]] = {d.name: {r: [] for r in RULES} for d in data}
     reference: dict[str, list[np.ndarray]] = {d.name: [] for d in data}
     for f in folds:
-        model = load_checkpoint(run_checkpoint(run, f)).model
+        model = run_model(run, f)
         recorded = load_result(fold_dir(run, f) / RESULT_FILE)
         for d in data:
             test = subset(d.samples, d.windows([f]))
