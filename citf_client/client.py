@@ -4,8 +4,8 @@ Both hold one connection pool to one service URL; ``predict`` is the stateless (
 one-shot) call, ``session`` a sequence of snapshots over HTTP or the WebSocket stream
 with the resume logic of :mod:`citf_client.session`. ``api_key`` is sent as
 ``Authorization: Bearer KEY`` on every request and stream handshake. Answers come
-uncompressed unless ``compress``: gzip costs the server about a rendering's time again
-per answer, worth it on a slow link only (docs/performance.md, Rendering).
+uncompressed unless ``compress``: gzip costs the server more than the rendering of the
+answer, worth it on a slow link only (docs/performance.md, Rendering and answer size).
 """
 
 from __future__ import annotations
