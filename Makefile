@@ -225,6 +225,17 @@ cv-aug-data: cv-data
 		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
 		--no-progress
 
+# The same with every young track's windows (seen 1-3 s) beside them, for recipes that
+# train on them (configs/cv/protocol-aug-short.json; about 3 min per domain).
+.PHONY: cv-short-data
+cv-short-data: cv-data
+	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/cv-aug-short/us101 --stride 1 \
+		--split-by none --group-regex 'US101-(\d+)_' --mirror --smooth --thin 0.25 \
+		--short-history 1.0 --no-progress
+	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(DATA)/cv-aug-short/lankershim \
+		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
+		--short-history 1.0 --no-progress
+
 cv-baselines: setup
 	mkdir -p $(RUNS)/cv
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m; done

@@ -67,6 +67,14 @@ def add_samples(sub: Any) -> None:
         metavar="KEEP",
         help="add a copy of every recording keeping this share of its vehicles to train",
     )
+    p.add_argument(
+        "--short-history",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="add to train the windows of every training track seen for at least this long "
+        "but less than the history (young tracks, whose futures are long)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=run_samples)
 
@@ -127,13 +135,21 @@ def _check_written(manifest: dict[str, Any], rule: SplitRule, args: argparse.Nam
 
 def _derive(args: argparse.Namespace) -> Derive:
     """The derived copies the flags ask for (ValueError for a share outside (0, 1))."""
-    from citf_core.sampling.pipeline import THIN_KEEP, Derive
+    from citf_core.sampling.pipeline import SHORT_HISTORY_S, THIN_KEEP, Derive
 
-    flags = {"mirror": args.mirror, "smooth": args.smooth, "thin": args.thin is not None}
+    flags = {
+        "mirror": args.mirror,
+        "smooth": args.smooth,
+        "thin": args.thin is not None,
+        "short": args.short_history is not None,
+    }
     kinds = tuple(k for k, on in flags.items() if on)
     if args.thin is not None and not 0 < args.thin < 1:
         raise ValueError(f"--thin must be in (0, 1), got {args.thin}")
-    return Derive(kinds, THIN_KEEP if args.thin is None else args.thin)
+    short = SHORT_HISTORY_S if args.short_history is None else args.short_history
+    if not short > 0:  # NaN too
+        raise ValueError(f"--short-history must be a positive number of seconds, got {short}")
+    return Derive(kinds, THIN_KEEP if args.thin is None else args.thin, short)
 
 
 def run_samples(args: argparse.Namespace) -> int:
@@ -164,6 +180,8 @@ def run_samples(args: argparse.Namespace) -> int:
             fraction=args.fraction,
         )
         derive = _derive(args)
+        if "short" in derive.kinds:
+            derive.short_history_steps(sampler)  # a length the grid cannot hold is refused now
     except (ValueError, TypeError) as exc:
         raise CliError(str(exc)) from exc
     limit_blas_threads(1)

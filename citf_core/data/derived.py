@@ -2,12 +2,14 @@
 
 A derived copy is named ``<recording>~<kind>``, so everything that groups recordings
 (folds, splits) can find the original it belongs to, and the samples that hold both can
-tell which windows are scored (the originals) and which are only trained on.
+tell which windows are scored (the originals) and which are only trained on. The
+``short`` copy is the recording itself, sampled at the targets whose history is shorter
+than the model's window (sampling/maker.py), which the scored windows never are.
 """
 
 from __future__ import annotations
 
-DERIVED_KINDS = ("mirror", "smooth", "thin")
+DERIVED_KINDS = ("mirror", "smooth", "thin", "short")
 DERIVED_MARK = "~"
 
 

@@ -8,6 +8,15 @@ import numpy as np
 MIN_DISPLACEMENT_M = 0.5
 
 
+def filled_history_xy(history_xy_m: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(V, H, 2) positions with each vehicle's unobserved steps (mask (V, H) False; the
+    current step, last, is observed) set to its first observed one, so a vehicle seen for
+    part of the history counts its displacement from where it was first seen."""
+    first = np.argmax(mask, axis=1)
+    start = history_xy_m[np.arange(history_xy_m.shape[0]), first][:, None]
+    return np.where(mask[..., None], history_xy_m, start)
+
+
 def target_heading(
     history_xy_m: np.ndarray,
     velocity_mps: np.ndarray,

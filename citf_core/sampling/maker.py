@@ -67,14 +67,22 @@ def make_samples(
     features: FeatureConfig,
     stride: int = 5,
     chunk_frames: int = 500,
+    short_history_steps: int | None = None,
 ) -> Iterator[SampleSet]:
     """Samples at every frame k with k % stride == 0 of every vehicle with a full history
-    that ``rec.target_ids`` allows (every vehicle when it is None)."""
+    that ``rec.target_ids`` allows (every vehicle when it is None).
+
+    short_history_steps: instead, the vehicles seen for at least that many steps but fewer
+    than the history (young tracks, whose windows hold the long futures that a short
+    recording's full-history windows lack; trained on, never scored).
+    """
     if rec.size == 0:
         return
     h, f, m = sampler.history_steps, sampler.future_steps, sampler.maneuver_steps
+    if short_history_steps is not None and not 2 <= short_history_steps < h:
+        raise ValueError(f"short_history_steps must be in [2, {h}), got {short_history_steps}")
     warmup = (h - 1) + WindowSpec.of(features, rec.dt_s).frames + 2
-    first = int(rec.k.min()) + h - 1
+    first = int(rec.k.min()) + (short_history_steps or h) - 1
     first += (-first) % stride
     last = int(rec.k.max()) - 1
     for a in range(first, last + 1, chunk_frames):
@@ -82,7 +90,7 @@ def make_samples(
         block = _block(rec, a - max(warmup, m), b + max(f, m), features)
         allowed = np.isin(block.ids, block.ids if rec.target_ids is None else rec.target_ids)
         for k in range(a + (-a) % stride, b, stride):
-            samples = _samples_at(block, k, rec, sampler, allowed)
+            samples = _samples_at(block, k, rec, sampler, allowed, short_history_steps)
             if samples is not None:
                 yield samples
 
@@ -104,14 +112,25 @@ def _block(rec: GridRecording, lo: int, hi: int, features: FeatureConfig) -> _Bl
 
 
 def _samples_at(
-    block: _Block, k: int, rec: GridRecording, cfg: SamplerConfig, allowed: np.ndarray
+    block: _Block,
+    k: int,
+    rec: GridRecording,
+    cfg: SamplerConfig,
+    allowed: np.ndarray,
+    short_history_steps: int | None,
 ) -> SampleSet | None:
-    """Samples at frame k of the block's vehicles that may be targets (``allowed``: (V,))."""
+    """Samples at frame k of the block's vehicles that may be targets (``allowed``: (V,))
+    with a full history, or with a short one of at least ``short_history_steps``."""
     h, f = cfg.history_steps, cfg.future_steps
     now = k - block.k0
     hist = slice(now - h + 1, now + 1)
     rows = np.flatnonzero(block.present[:, now])
-    full = block.present[rows, hist].all(axis=1) & block.present[rows, now + 1] & allowed[rows]
+    seen = block.present[rows, hist].sum(axis=1)  # tracks have no gaps
+    if short_history_steps is None:
+        history_ok = seen == h
+    else:
+        history_ok = (seen >= short_history_steps) & (seen < h)
+    full = history_ok & block.present[rows, now + 1] & allowed[rows]
     if not full.any():
         return None
     scene = SceneHistory(
@@ -122,8 +141,9 @@ def _samples_at(
         heading_rad=block.heading[rows, now],
     )
     targets = np.flatnonzero(full)
-    inputs = build_samples(scene, targets, cfg)
-    scene_inputs = build_scene(scene, targets, cfg)
+    partial = short_history_steps is not None
+    inputs = build_samples(scene, targets, cfg, partial=partial)
+    scene_inputs = build_scene(scene, targets, cfg, partial=partial)
     tv = rows[targets]
     fut = slice(now + 1, now + 1 + f)
     rot = rotation(inputs.heading_rad)

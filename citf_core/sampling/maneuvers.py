@@ -83,13 +83,14 @@ def lateral_label(xy_m: np.ndarray, lane: np.ndarray, now: int, config: SamplerC
 def longitudinal_label(xy_m: np.ndarray, now: int, config: SamplerConfig) -> int:
     """Index into LONGITUDINAL_MANEUVERS for one track with positions xy_m (T, 2).
 
-    The history must hold history_steps points up to ``now``; the future may be short.
+    v_history is over the last history_steps points up to ``now``, or over all of them
+    where the track is younger (a short-history window); the future may be short.
     """
-    start = now - (config.history_steps - 1)
+    start = max(now - (config.history_steps - 1), 0)
     end = min(now + config.future_steps, xy_m.shape[0] - 1)
-    if start < 0 or end <= now:
-        raise ValueError("a longitudinal label needs the full history and one future point")
-    v_hist = np.linalg.norm(xy_m[now] - xy_m[start]) / config.history_s
+    if start == now or end <= now:
+        raise ValueError("a longitudinal label needs one past and one future point")
+    v_hist = np.linalg.norm(xy_m[now] - xy_m[start]) / ((now - start) * config.dt_s)
     v_fut = np.linalg.norm(xy_m[end] - xy_m[now]) / ((end - now) * config.dt_s)
     if max(v_hist, v_fut) < SLOW_MPS:
         return CONSTANT

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 SAMPLES_SCHEMA_VERSION = 1
 SEGMENT_MARK = "@"  # recording name of a road segment: "<recording>@<start>m"
 THIN_KEEP = 0.25  # share of a recording's vehicles a thinned copy keeps
+SHORT_HISTORY_S = 1.0  # the least history a short-history window's target has been seen for
 
 
 @dataclass(frozen=True)
@@ -143,10 +144,12 @@ class _Counts:
 class Derive:
     """Which derived copies of every recording to sample beside it, into train only:
     ``kinds`` of :data:`~citf_core.data.derived.DERIVED_KINDS`; a thinned copy keeps each
-    vehicle with probability ``thin_keep``."""
+    vehicle with probability ``thin_keep``; the short-history copy samples the targets seen
+    for at least ``short_history_s`` (and less than the history)."""
 
     kinds: tuple[str, ...] = ()
     thin_keep: float = THIN_KEEP
+    short_history_s: float = SHORT_HISTORY_S
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.kinds) - set(DERIVED_KINDS))
@@ -154,6 +157,19 @@ class Derive:
             raise ValueError(f"derived copies are among {list(DERIVED_KINDS)}, not {unknown}")
         if not 0 < self.thin_keep < 1:
             raise ValueError(f"the thinned copy's share must be in (0, 1), got {self.thin_keep}")
+        if not self.short_history_s > 0:
+            raise ValueError(f"the short history must be positive, got {self.short_history_s}")
+
+    def short_history_steps(self, sampler: SamplerConfig) -> int:
+        """Grid steps (current one included) of ``short_history_s`` on ``sampler``'s grid;
+        ValueError unless that is at least 2 and shorter than the history."""
+        steps = round(self.short_history_s / sampler.dt_s) + 1
+        if not 2 <= steps < sampler.history_steps:
+            raise ValueError(
+                f"the short history must be between {sampler.dt_s:g} s and "
+                f"{sampler.history_s - sampler.dt_s:g} s, got {self.short_history_s:g} s"
+            )
+        return steps
 
     def table(self, df: pd.DataFrame, kind: str) -> pd.DataFrame:
         """The copy of ``kind`` of a canonical table (recordings not renamed)."""
@@ -163,6 +179,8 @@ class Derive:
             return smooth_table(df)
         if kind == "thin":
             return thin_table(df, self.thin_keep)
+        if kind == "short":
+            return df
         raise ValueError(f"no table transform for derived copies of kind {kind!r}")
 
 
@@ -183,6 +201,7 @@ def write_samples(
     tracks as targets, into the training split.
     """
     derive = derive or Derive()
+    short = derive.short_history_steps(sampler) if "short" in derive.kinds else None
     writers = {s: ShardWriter(out_dir, s) for s in SPLITS}
     counts = _Counts()
     for name, df in recordings:
@@ -193,7 +212,10 @@ def write_samples(
                 counts.derived_recordings[kind].append(copy.name)
                 recs.append(copy)
         for rec in recs:
-            for samples in make_samples(rec, sampler, features, stride=stride):
+            steps = short if derived_kind(rec.name) == "short" else None
+            for samples in make_samples(
+                rec, sampler, features, stride=stride, short_history_steps=steps
+            ):
                 _route(samples, rule, writers, counts, drop_frames, sampler.dt_s)
         if progress is not None:
             progress(1)
@@ -280,6 +302,7 @@ def _manifest(
                 "train_samples": counts.derived_samples[kind],
             }
             | ({"keep": derive.thin_keep} if kind == "thin" else {})
+            | ({"min_history_s": derive.short_history_s} if kind == "short" else {})
             for kind in DERIVED_KINDS
         },
         "counts": counts.samples,

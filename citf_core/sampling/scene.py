@@ -16,8 +16,8 @@ import torch
 
 from citf_core.batch import N_SAFETY
 from citf_core.sampling.config import SamplerConfig
-from citf_core.sampling.frame import target_heading
-from citf_core.sampling.window import SceneHistory, nearest_neighbors
+from citf_core.sampling.frame import filled_history_xy, target_heading
+from citf_core.sampling.window import SceneHistory, check_targets_observed, nearest_neighbors
 from citf_core.scene import SceneBatch
 
 
@@ -57,20 +57,19 @@ class SceneArrays:
 def vehicle_headings(scene: SceneHistory, config: SamplerConfig) -> np.ndarray:
     """(V,) the frame heading of every vehicle, by :func:`target_heading`; a vehicle seen
     for part of the history counts its displacement from its first observed step."""
-    xy = scene.kinematics[:, :, :2]
-    first = np.argmax(scene.mask, axis=1)  # mask[:, -1] is all True
-    filled = np.where(scene.mask[..., None], xy, xy[np.arange(xy.shape[0]), first][:, None])
+    filled = filled_history_xy(scene.kinematics[:, :, :2], scene.mask)
     return target_heading(
         filled, scene.kinematics[:, -1, 2:4], scene.heading_rad, config.heading_min_speed_mps
     )
 
 
-def build_scene(scene: SceneHistory, targets: np.ndarray, config: SamplerConfig) -> SceneArrays:
+def build_scene(
+    scene: SceneHistory, targets: np.ndarray, config: SamplerConfig, partial: bool = False
+) -> SceneArrays:
     """Scene-centric inputs of the given targets (B,) (scene rows). Every target must be
-    observed over the whole history (as for :func:`build_samples`)."""
+    observed over the whole history unless ``partial`` (as for :func:`build_samples`)."""
     targets = np.asarray(targets, dtype=np.int64)
-    if not scene.mask[targets].all():
-        raise ValueError("every target needs a fully observed history")
+    check_targets_observed(scene, targets, partial)
     kin = scene.kinematics
     mask = scene.mask
     center = kin[:, -1, :2].mean(axis=0)  # float64: the scene frame keeps float32 precise

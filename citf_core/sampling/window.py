@@ -15,7 +15,7 @@ import torch
 
 from citf_core.batch import N_BEHAVIOUR, N_KINEMATICS, N_SAFETY, Batch
 from citf_core.sampling.config import SamplerConfig
-from citf_core.sampling.frame import rotation, target_heading, to_target_frame
+from citf_core.sampling.frame import filled_history_xy, rotation, target_heading, to_target_frame
 
 
 @dataclass(frozen=True)
@@ -85,15 +85,26 @@ def nearest_neighbors(
     return np.pad(rows, ((0, 0), (0, config.max_neighbors - k)), constant_values=-1)
 
 
-def build_samples(scene: SceneHistory, targets: np.ndarray, config: SamplerConfig) -> SampleArrays:
+def check_targets_observed(scene: SceneHistory, targets: np.ndarray, partial: bool) -> None:
+    """ValueError unless every target (B,) is observed over the whole history, or, with
+    ``partial`` (the training windows of young tracks), at the current step."""
+    if partial and not scene.mask[targets, -1].all():
+        raise ValueError("every target must be observed at the current step")
+    if not partial and not scene.mask[targets].all():
+        raise ValueError("every target needs a fully observed history")
+
+
+def build_samples(
+    scene: SceneHistory, targets: np.ndarray, config: SamplerConfig, partial: bool = False
+) -> SampleArrays:
     """Model inputs of the given targets (B,) (scene rows), each in its own frame.
 
     Agent slot 0 is the target, slots 1..K its nearest neighbours (mask-padded). Every
-    target must be observed over the whole history.
+    target must be observed over the whole history unless ``partial``; a target seen for
+    part of it gets its frame as a neighbour would (:func:`filled_history_xy`).
     """
     targets = np.asarray(targets, dtype=np.int64)
-    if not scene.mask[targets].all():
-        raise ValueError("every target needs a fully observed history")
+    check_targets_observed(scene, targets, partial)
     kin = scene.kinematics
     agents = np.concatenate(
         [targets[:, None], nearest_neighbors(kin[:, -1, :2], targets, config)], 1
@@ -102,7 +113,7 @@ def build_samples(scene: SceneHistory, targets: np.ndarray, config: SamplerConfi
     rows = np.where(valid, agents, 0)
     origin = kin[targets, -1, :2]
     heading = target_heading(
-        kin[targets, :, :2],
+        filled_history_xy(kin[targets, :, :2], scene.mask[targets]),
         kin[targets, -1, 2:4],
         scene.heading_rad[targets],
         config.heading_min_speed_mps,

@@ -52,6 +52,8 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--fraction", "1.5"], "fraction must be in"),
         (["--thin", "1.0"], "--thin must be in (0, 1)"),
         (["--thin", "0"], "--thin must be in (0, 1)"),
+        (["--short-history", "nan"], "--short-history must be a positive number of seconds"),
+        (["--short-history", "3"], "the short history must be between 0.2 s and 2.8 s, got 3 s"),
         (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
         # a typo: its scenes went to train, and val stayed empty without a word
         (

@@ -97,3 +97,37 @@ def test_dropped_frames_are_refilled(k: int) -> None:
         out.kinematics[:, 0, steps, 0], s.kinematics[:, 0, steps, 0], atol=0.5
     )
     assert out.history_mask[:, 0].all()
+
+
+def test_short_history_windows_are_the_young_tracks_only() -> None:
+    rec = _recording(seed=5)
+    full = {
+        (int(v), round(t, 3))
+        for s in _all(rec, stride=1)
+        for v, t in zip(s.vehicle_id, s.t_s, strict=True)
+    }
+    short = _all(rec, short_history_steps=6, stride=1)
+    assert short
+    for s in short:
+        seen = s.scene.history_mask[s.scene.targets].sum(1)
+        assert ((seen >= 6) & (seen < 16)).all()
+        assert (s.inputs.history_mask[:, 0].sum(1) == seen).all()  # the window's slot 0 too
+        assert s.future_mask[:, 0].all()
+        # the target frame of a young track: at its current position, along its motion
+        assert s.inputs.kinematics[:, 0, -1, :2] == pytest.approx(np.zeros((s.size, 2)))
+        assert (s.inputs.kinematics[:, 0, -1, 2] > 0).all()
+        assert np.abs(s.inputs.kinematics[:, 0, -1, 3]).max() < 1e-9
+    keys = {(int(v), round(t, 3)) for s in short for v, t in zip(s.vehicle_id, s.t_s, strict=True)}
+    assert not keys & full  # no window is both
+    # a young track's windows start once it has been seen for 6 steps (1 s)
+    first = {}
+    for v, t in sorted(keys, key=lambda p: p[1]):
+        first.setdefault(v, t)
+    starts = {int(v): round(float(rec.k[rec.vehicle_id == v].min()) * 0.2, 3) for v in first}
+    assert all(first[v] == pytest.approx(starts[v] + 1.0) for v in first)
+
+
+@pytest.mark.parametrize("steps", [1, 16, 20])
+def test_short_history_outside_the_window_is_refused(steps: int) -> None:
+    with pytest.raises(ValueError, match="short_history_steps"):
+        _all(_recording(), short_history_steps=steps)

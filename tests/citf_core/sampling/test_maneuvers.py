@@ -107,3 +107,13 @@ def test_standing_vehicle_is_constant_and_short_future_is_used() -> None:
     assert longitudinal_label(np.stack([x, 0 * x], 1), 15, CFG) == BRAKE
     with pytest.raises(ValueError):
         longitudinal_label(np.zeros((16, 2)), 15, CFG)
+
+
+@pytest.mark.parametrize("v_future,expected", [(20.0, CONSTANT), (10.0, BRAKE), (30.0, ACCELERATE)])
+def test_a_young_track_compares_with_the_history_it_has(v_future: float, expected: int) -> None:
+    x = np.concatenate(
+        [np.arange(6) * 0.2 * 20.0, 5 * 0.2 * 20.0 + np.arange(1, 26) * 0.2 * v_future]
+    )
+    assert longitudinal_label(np.stack([x, 0 * x], 1), 5, CFG) == expected
+    with pytest.raises(ValueError, match="one past"):
+        longitudinal_label(np.stack([x, 0 * x], 1), 0, CFG)

@@ -170,3 +170,36 @@ def test_smoothed_and_thinned_copies_are_training_windows_of_training_tracks(
     assert manifest["counts"]["train"] == len(names)
     with pytest.raises(ValueError, match="among"):
         Derive(("blur",))
+
+
+def test_short_history_windows_are_training_windows_of_young_training_tracks(
+    tmp_path: Path,
+) -> None:
+    tables = [
+        df[(df["vehicle_id"] < 4) | (df["t"] >= 4.0)] for df in (_table("rec-1"), _table("rec-2"))
+    ]
+    # vehicles 4-7 enter 4 s in
+    rule = SplitRule(by="recording", group_regex=r"rec-(\d)", test_groups=("2",))
+    recs = zip(("rec-1", "rec-2"), tables, strict=True)
+    derive = Derive(("short",), short_history_s=0.6)
+    manifest = write_samples(
+        recs, tmp_path, SamplerConfig(), FeatureConfig(), rule, stride=1, derive=derive
+    )
+    train, test = load_split(tmp_path, "train"), load_split(tmp_path, "test")
+    assert set(test.recording.tolist()) == {"rec-2"}  # no short window is ever scored
+    short = np.array([n == "rec-1~short" for n in train.recording.tolist()])
+    t_s = train.tensors["t_s"].numpy()[short]
+    ids = train.tensors["vehicle_id"].numpy()[short]
+    # seen for 0.6 s (4 steps) to 2.8 s (15 steps): first at 0.6 s, or 4.6 s for late entries
+    starts = np.where(ids >= 4, 4.0, 0.0)
+    assert (t_s - starts >= 0.6 - 1e-9).all() and (t_s - starts <= 2.8 + 1e-9).all()
+    assert {round(float(t), 1) for t in t_s[ids < 4]} == {
+        round(0.6 + 0.2 * i, 1) for i in range(12)
+    }
+    assert manifest["derived"]["short"] == {
+        "enabled": True, "recordings": ["rec-1~short"], "train_samples": int(short.sum()),
+        "min_history_s": 0.6}  # fmt: skip
+    with pytest.raises(ValueError, match="short history must be between"):
+        Derive(("short",), short_history_s=3.0).short_history_steps(SamplerConfig())
+    with pytest.raises(ValueError, match="positive"):
+        Derive(("short",), short_history_s=0.0)

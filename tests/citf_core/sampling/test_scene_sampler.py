@@ -51,6 +51,25 @@ def test_a_vehicle_seen_briefly_gets_its_heading_from_what_was_seen() -> None:
 def test_a_target_needs_its_whole_history() -> None:
     with pytest.raises(ValueError, match="fully observed history"):
         build_scene(highway(), np.array([0, 5]), SamplerConfig())
+    with pytest.raises(ValueError, match="fully observed history"):
+        build_samples(highway(), np.array([0, 5]), SamplerConfig())
+
+
+def test_a_young_target_is_taken_when_partial_and_framed_as_in_the_scene() -> None:
+    scene = highway()  # vehicle 0 is seen for the last 9 steps only
+    assert not scene.mask[0].all() and scene.mask[0, -1]
+    targets = np.array([0, 5])
+    s = build_scene(scene, targets, SamplerConfig(), partial=True)
+    w = build_samples(scene, targets, SamplerConfig(), partial=True)
+    np.testing.assert_allclose(s.heading_rad, w.heading_rad)
+    np.testing.assert_array_equal(w.history_mask[0, 0], scene.mask[0])
+    assert not w.kinematics[0, 0][~scene.mask[0]].any()
+    unseen = SceneHistory(scene.ids, scene.kinematics, scene.features, scene.mask.copy(),
+                          scene.heading_rad)  # fmt: skip
+    unseen.mask[0, -1] = False
+    for build in (build_scene, build_samples):
+        with pytest.raises(ValueError, match="observed at the current step"):
+            build(unseen, targets, SamplerConfig(), partial=True)
 
 
 @pytest.fixture(scope="module")
