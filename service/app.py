@@ -139,7 +139,12 @@ def build_predictor(
     ``steps`` runs the session steps and renderings (timed for admission)."""
     m = model.manifest
     config = SessionConfig(  # the model's own training windows (or scenes)
-        model.sampler, model.features, settings.max_gap_s, settings.max_vehicles, model.scene
+        model.sampler,
+        model.features,
+        settings.max_gap_s,
+        settings.max_vehicles,
+        model.scene,
+        model.min_history_steps,
     )
     store = SessionStore(
         settings.max_sessions,

@@ -105,6 +105,9 @@ def _train_stage(
     val = _validation(domains, plan.val_fold, train, cfg.seed)
     described = {
         "data": list(stage.data),
+        "derived": list(recipe.derived) if REAL in stage.data else [],
+        # the least history a target of the training windows had (None: the full one)
+        "short_history_s": _short_history_s(recipe, stage, manifest),
         "cv_fold": plan.fold,
         "train_folds": plan.train_folds if stage.uses_folds else None,
         "val_fold": plan.val_fold,
@@ -114,6 +117,14 @@ def _train_stage(
         train, val, stage_dir, cfg, model_config, manifest, described, resume=resume, init=init
     )
     (stage_dir / DONE_FILE).write_text(json.dumps({"train_s": summary["train_s"]}) + "\n")
+
+
+def _short_history_s(recipe: Recipe, stage: Stage, manifest: dict[str, Any]) -> float | None:
+    """The short-history windows' least history (s) where the stage trains on them."""
+    if "short" not in recipe.derived or REAL not in stage.data:
+        return None
+    recorded = ((manifest.get("derived") or {}).get("short") or {}).get("min_history_s")
+    return None if recorded is None else float(recorded)
 
 
 def train_stages(

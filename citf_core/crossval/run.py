@@ -20,6 +20,10 @@ from citf_core.sampling.missing import DROP_CHOICES
 REPORT_FILE = "cv.json"
 
 
+# the citf data samples option that makes each kind of derived copy
+DERIVED_FLAGS = {"short": "short-history SECONDS", "thin": "thin KEEP"}
+
+
 def _check(
     protocol: Protocol, recipe: Recipe, folds: list[int]
 ) -> tuple[list[DomainData], dict[str, Any]]:
@@ -38,7 +42,8 @@ def _check(
     if missing:
         raise ValueError(
             f"recipe {recipe.name} trains on derived copies {missing}, but no domain's samples "
-            f"hold any (make them with citf data samples --{' --'.join(missing)})"
+            f"hold any (make them with citf data samples "
+            f"{' '.join('--' + DERIVED_FLAGS.get(k, k) for k in missing)})"
         )
     if recipe.reuses_run:
         _check_reused_run(Path(recipe.model), domains, folds)

@@ -83,6 +83,9 @@ def build_manifest(
         # The window sampler the model was trained with (the service and evaluation cut
         # their inputs with it); the defaults for a model trained on default samples.
         "sampler_config": sampler_config(config, training_summary),
+        # the least history its training targets had, so the least a served target needs
+        # (null: the full history)
+        "min_history_s": (training_summary or {}).get("short_history_s"),
         "training_summary": training_summary,
         "metrics": metrics,
         "torch_version": torch.__version__,

@@ -14,6 +14,7 @@ Callers that compute what the model asks for read :attr:`ExportedModel.features`
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -88,6 +89,13 @@ class ExportedModel:
         """The sample maker's configuration the model was trained with: the manifest's
         ``sampler_config``; for older manifests the training summary's, else its grid."""
         return manifest_sampler(self.manifest)
+
+    @property
+    def min_history_steps(self) -> int:
+        """The least history (grid steps, the current one included) a target may have:
+        the shortest its training windows had (the full history unless it trained on
+        short-history windows)."""
+        return manifest_min_history_steps(self.manifest)
 
     @property
     def version(self) -> str:
@@ -196,6 +204,24 @@ def manifest_sampler(manifest: dict[str, Any]) -> SamplerConfig:
         raise ValueError(f"manifest {exc}") from exc
 
 
+def manifest_min_history_steps(manifest: dict[str, Any]) -> int:
+    """Grid steps of the manifest's ``min_history_s`` (absent or null: the full history);
+    ValueError unless it is a number of seconds the history holds, of at least one step."""
+    sampler = manifest_sampler(manifest)
+    value = manifest.get("min_history_s")
+    if value is None:
+        return sampler.history_steps
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"manifest min_history_s must be a number of seconds, got {value!r}")
+    steps = round(value / sampler.dt_s) + 1 if math.isfinite(value) else 0
+    if not 2 <= steps <= sampler.history_steps:
+        raise ValueError(
+            f"manifest min_history_s must be between {sampler.dt_s:g} and "
+            f"{sampler.history_s:g} s, got {value!r}"
+        )
+    return steps
+
+
 def _check_modes(n_modes: Any, names: Any) -> None:
     """ValueError unless ``n_modes`` is a positive int and ``names`` that many strings (the
     service labels every predicted path by its mode's name)."""
@@ -225,7 +251,7 @@ def check_compatible(manifest: dict[str, Any], feature_config: FeatureConfig | N
         FeatureConfig.from_record(recorded)
     except (TypeError, ValueError) as exc:  # unknown fields, bad values, other schema
         raise ValueError(f"manifest feature_config is not valid: {exc}") from exc
-    manifest_sampler(manifest)
+    manifest_min_history_steps(manifest)
     _check_modes(manifest["n_modes"], manifest["mode_names"])
     check_grid(manifest)
     check_signature(manifest)

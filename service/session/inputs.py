@@ -68,8 +68,9 @@ def target_inputs(
     session: Session, snapshot: Snapshot, wanted: Sequence[VehicleId] | None
 ) -> TargetInputs:
     """Inputs of the wanted targets (ids from :func:`wanted_targets`; None: every vehicle
-    of the snapshot) that have a fully observed history at the session's tick; the others
-    are pending."""
+    of the snapshot) observed for the history the model needs at the session's tick (the
+    full one, or ``target_history_steps`` for a model trained on young tracks too); the
+    others are pending."""
     wanted = list(wanted) if wanted is not None else wanted_targets(snapshot, None)
     k = session.tick
     offset = tick_offset_s(session, snapshot)
@@ -77,7 +78,9 @@ def target_inputs(
     if scene is None or k is None:
         return _none_ready(wanted, k, offset)
     row_of = {vid: i for i, vid in enumerate(scene.ids.tolist())}
-    full = np.asarray(scene.mask.all(axis=1))
+    needed = session.config.target_history_steps
+    partial = needed < session.config.sampler.history_steps
+    full = np.asarray(scene.mask.sum(axis=1) >= needed)  # tracks have no gaps
     ready = [vid for vid in wanted if vid in row_of and full[row_of[vid]]]
     ready_set = set(ready)
     pending = [vid for vid in wanted if vid not in ready_set]
@@ -85,7 +88,7 @@ def target_inputs(
         return _none_ready(pending, k, offset)
     rows = np.array([row_of[vid] for vid in ready], dtype=np.int64)
     build = build_scene if session.config.scene else build_samples
-    x = build(scene, rows, session.config.sampler)
+    x = build(scene, rows, session.config.sampler, partial=partial)
     return TargetInputs(ready, x, interp[rows], pending, k, offset, x.origin_xy_m, x.heading_rad)
 
 

@@ -92,6 +92,13 @@ class SessionConfig:
     max_gap_s: float = 1.0
     max_vehicles: int = 200
     scene: bool = False  # the model reads a scene (build_scene), not windows (build_samples)
+    # the least history (steps) a target needs, None: the full one (the model's manifest)
+    min_history_steps: int | None = None
+
+    @property
+    def target_history_steps(self) -> int:
+        """The history (grid steps, current included) a vehicle needs to be a target."""
+        return self.min_history_steps or self.sampler.history_steps
 
     @property
     def drop_after_s(self) -> float:

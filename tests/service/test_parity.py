@@ -1,9 +1,11 @@
 """Train/serve parity on a real US-101 scene: the service, fed frame by frame, predicts
 what the offline pipeline (grid recording + sample maker + the same model) predicts, for
-the target-centric model (windows) and the scene-centric one (scenes)."""
+the target-centric model (windows) and the scene-centric one (scenes), and for a model
+trained on young tracks too (its targets from 1 s of history: the short-history windows)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +17,7 @@ from citf_core.model import ExportedModel
 from citf_core.sampling import SamplerConfig, grid_recording, make_samples
 from citf_core.sampling.frame import to_world_frame
 from tests.requires import require
+from tests.service.conftest import make_client
 
 SCENE = (
     Path(__file__).resolve().parents[2]
@@ -22,8 +25,11 @@ SCENE = (
 )
 
 
-def offline(df, model: ExportedModel) -> dict[tuple[int, int], np.ndarray]:
-    """(vehicle, grid index) -> (M, F, 2) world-frame means of the offline pipeline."""
+def offline(
+    df, model: ExportedModel, short_history_steps: int | None = None
+) -> dict[tuple[int, int], np.ndarray]:
+    """(vehicle, grid index) -> (M, F, 2) world-frame means of the offline pipeline (of
+    the short-history windows with ``short_history_steps``)."""
     sampler = SamplerConfig()
     rec = grid_recording(
         "us101", df["t"].to_numpy(float), df["vehicle_id"].to_numpy(np.int64),
@@ -31,7 +37,9 @@ def offline(df, model: ExportedModel) -> dict[tuple[int, int], np.ndarray]:
         np.full(len(df), np.nan), sampler.dt_s,
     )  # fmt: skip
     out = {}
-    for s in make_samples(rec, sampler, FeatureConfig(), stride=1):
+    for s in make_samples(
+        rec, sampler, FeatureConfig(), stride=1, short_history_steps=short_history_steps
+    ):
         pred = model.predict(s.scene.to_batch() if model.scene else s.inputs.to_batch())
         mu = pred.mu_m.numpy().astype(np.float64)
         b, m, f, _ = mu.shape
@@ -41,20 +49,33 @@ def offline(df, model: ExportedModel) -> dict[tuple[int, int], np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize("form", ["windows", "scene"])
+@pytest.mark.parametrize("form", ["windows", "scene", "young"])
 def test_replayed_scene_matches_the_offline_pipeline(
     form: str, request: pytest.FixtureRequest
 ) -> None:
-    prefix = "scene_" if form == "scene" else ""
-    client: TestClient = request.getfixturevalue(prefix + "client")
-    model: ExportedModel = request.getfixturevalue(prefix + "model")
-    assert model.scene == (form == "scene")
     require(SCENE.is_file(), f"the real US-101 scene at {SCENE} (shared data)")
     from citf_core.data.sources.commonroad import CommonRoadSource
 
     df = CommonRoadSource().load(SCENE)
-    reference = offline(df, model)
-    on_grid = off_grid = 0
+    prefix = "" if form == "windows" else "scene_"
+    model: ExportedModel = request.getfixturevalue(prefix + "model")
+    assert model.scene == (form != "windows")
+    if form == "young":  # the same network, as if trained on 1 s short-history windows too
+        model = replace(model, manifest={**model.manifest, "min_history_s": 1.0})
+        assert model.min_history_steps == 6
+        reference = offline(df, model) | offline(df, model, short_history_steps=6)
+        with make_client(request.getfixturevalue("scene_model_dir"), model) as client:
+            young = _replay(client, df, reference)
+        assert young >= 300
+        return
+    _replay(request.getfixturevalue(prefix + "client"), df, offline(df, model))
+
+
+def _replay(client: TestClient, df, reference: dict[tuple[int, int], np.ndarray]) -> int:
+    """Stream ``df`` frame by frame; every answered path the reference has must match it.
+    Returns how many of them were of targets seen for less than the full history."""
+    on_grid = off_grid = young = 0
+    first_k = df.groupby("vehicle_id")["t"].min().map(lambda t: int(np.ceil(t / 0.2 - 1e-6)))
     for t, frame in df.groupby("t", sort=True):
         body = {
             "session_id": "us101",
@@ -87,4 +108,6 @@ def test_replayed_scene_matches_the_offline_pipeline(
             )
             np.testing.assert_allclose(got, expected, atol=1e-5, rtol=0)
             on_grid, off_grid = on_grid + (w < 1e-9), off_grid + (w >= 1e-9)
+            young += k - first_k[obj["object_id"]] < 15
     assert on_grid >= 300 and off_grid >= 300
+    return young

@@ -122,6 +122,36 @@ def test_derived_copies_are_trained_on_only_when_the_recipe_asks(
         run_cv(_protocol(domains), thin, tmp_path / "thin")
 
 
+def test_short_history_windows_are_trained_on_and_recorded_never_scored(
+    domains: dict[str, Path], tmp_path: Path
+) -> None:
+    from citf_core.sampling.pipeline import Derive
+
+    short = {**domains, "highway": tmp_path / "hw-short"}
+    recs = [(r, _table(r, n=3, seconds=12.0)) for r in HIGHWAY]
+    derive = Derive(("short",), short_history_s=1.0)
+    write_samples(recs, short["highway"], SamplerConfig(), FeatureConfig(), SplitRule(),
+                  stride=4, derive=derive)  # fmt: skip
+    train = {"epochs": 1, "batch_size": 16, "threads": 1, "model_config": TINY_CITF}
+    runs = {}
+    for derived in ((), ("short",)):
+        recipe = Recipe("s", "citf", (Stage(("real",), train),), select="last", derived=derived)
+        out = tmp_path / ("-".join(derived) or "none")
+        report = run_cv(_protocol(short), recipe, out, folds=[1])
+        summary = json.loads((fold_dir(out, 1) / "stage-0" / "summary.json").read_text())
+        runs[derived] = (report["domains"]["highway"], summary)
+    (plain, without), (young, with_short) = runs[()], runs[("short",)]
+    assert young["windows"] == plain["windows"] and young["recordings"] == plain["recordings"]
+    names = load_split(short["highway"], "train").recording.tolist()
+    # the training folds' (groups 1, 2, 4): the short copies of their copies too
+    added = sum(n.endswith("~short") and not n.startswith("hw-3") for n in names)
+    assert added and with_short["train_samples"] == without["train_samples"] + added
+    assert (with_short["derived"], with_short["short_history_s"]) == (["short"], 1.0)
+    assert (without["derived"], without["short_history_s"]) == ([], None)
+    with pytest.raises(ValueError, match=r"\['short'\].*--short-history SECONDS"):
+        run_cv(_protocol(domains), recipe, tmp_path / "no-short")
+
+
 def test_a_recipe_file_names_its_derived_copies(tmp_path: Path) -> None:
     stages = [{"data": ["real"], "train": {"epochs": 1}}]
     path = tmp_path / "r.json"

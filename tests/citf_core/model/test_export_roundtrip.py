@@ -121,6 +121,23 @@ def test_loader_refuses_an_invalid_or_off_grid_sampler_config(
     assert refused.match(message)
 
 
+def test_the_least_target_history_is_the_training_windows(tmp_path: Path) -> None:
+    out = export_model(build_model("cv"), tmp_path / "m", training_summary={"short_history_s": 1.0})
+    assert json.loads((out / "manifest.json").read_text())["min_history_s"] == 1.0
+    assert load_exported(out).min_history_steps == 6
+    assert load_exported(_exported(tmp_path / "full")).min_history_steps == 16  # null
+
+
+@pytest.mark.parametrize("value", [True, "1 s", 0.0, 3.2, float("nan")])
+def test_loader_refuses_a_least_history_the_window_cannot_hold(
+    tmp_path: Path, value: object
+) -> None:
+    out = _exported(tmp_path)
+    _edit_manifest(out, min_history_s=value)
+    with pytest.raises(ValueError, match="manifest min_history_s must be"):
+        load_exported(out)
+
+
 def test_loader_refuses_a_grid_that_is_not_numbers(tmp_path: Path) -> None:
     out = _exported(tmp_path)
     _edit_manifest(out, history_steps="sixteen")

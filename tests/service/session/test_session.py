@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -33,7 +34,9 @@ def replay(snaps: list[Snapshot], session: Session | None = None) -> Session:
     return session
 
 
-def offline_inputs(snaps: list[Snapshot]) -> dict[tuple[int, int], tuple[object, int]]:
+def offline_inputs(
+    snaps: list[Snapshot], short_history_steps: int | None = None
+) -> dict[tuple[int, int], tuple[object, int]]:
     rows = [(s.timestamp_s, o) for s in snaps for o in s.vehicles]
     rec = grid_recording(
         "synthetic",
@@ -45,7 +48,10 @@ def offline_inputs(snaps: list[Snapshot]) -> dict[tuple[int, int], tuple[object,
         CONFIG.sampler.dt_s,
     )
     out = {}
-    for s in make_samples(rec, CONFIG.sampler, CONFIG.features, stride=1):
+    samples = make_samples(
+        rec, CONFIG.sampler, CONFIG.features, stride=1, short_history_steps=short_history_steps
+    )
+    for s in samples:
         for i, (v, t) in enumerate(zip(s.vehicle_id, s.t_s, strict=True)):
             out[(int(v), round(t / CONFIG.sampler.dt_s))] = (s.inputs, i)
     return out
@@ -67,6 +73,31 @@ def test_inputs_equal_the_offline_sample_maker_bit_for_bit() -> None:
                     )
                 compared += 1
     assert compared >= 4 * 8
+
+
+def test_a_model_of_young_tracks_gets_them_as_the_sample_maker_cuts_them() -> None:
+    snaps = highway()
+    offline = offline_inputs(snaps) | offline_inputs(snaps, short_history_steps=6)
+    session, young = Session(replace(CONFIG, min_history_steps=6)), 0
+    for snap in snaps:
+        session.apply(snap)
+        got = target_inputs(session, snap, None)
+        if got.inputs is None:
+            continue
+        seen = got.inputs.history_mask[:, 0].sum(axis=1)
+        assert (seen >= 6).all()
+        for vid in got.pending:  # every vehicle of the snapshot is a target or pending
+            track = session.tracks.get(vid)
+            assert track is None or sum(track.has(got.tick - j) for j in range(6)) < 6
+        for i, vid in enumerate(got.ids):
+            if (vid, got.tick) in offline and got.offset_s < 1e-9:
+                ref, j = offline[(vid, got.tick)]
+                for name in FIELDS:
+                    np.testing.assert_array_equal(
+                        getattr(got.inputs, name)[i], getattr(ref, name)[j], err_msg=name
+                    )
+                young += bool(seen[i] < 16)
+    assert young >= 8
 
 
 def state(session: Session) -> tuple[object, ...]:
