@@ -37,37 +37,43 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (about 1.6 h after make cv-aug-data on the 2-core CPU machine:
-# the five folds, whose held-out metrics the manifest records, then the final run, 33 min):
-# the recipe that the cross-validation chose (configs/cv/screen/i80-C.json: the
-# scene-centric CITF reading absolute pair features, the paper's Model C, on both domains'
-# real scenes with their mirrored, smoothed and thinned copies and the I-80 car-following
-# windows, 8 epochs; docs/default-model.md, docs/results.md), trained on every fold, its
-# last checkpoint exported (TorchScript and ONNX) with the recipe's held-out metrics (the
-# final run has no held-out data of its own). Finished folds are not trained again.
+# The shipped default model (about 2 h after make cv-short-data on the 2-core CPU machine:
+# the five folds, whose held-out metrics the manifest records, then the final run, 45 min
+# on 2 threads): the recipe that the cross-validation chose (configs/cv/screen/i80-C-short.json:
+# the scene-centric CITF reading absolute pair features, the paper's Model C, on both
+# domains' real scenes with their mirrored, smoothed and thinned copies, the windows of
+# their young tracks (seen 1-3 s) and the I-80 car-following windows, 8 epochs;
+# docs/default-model.md, docs/results.md), trained on every fold, its last checkpoint
+# exported (TorchScript and ONNX) with the recipe's held-out metrics (the final run has no
+# held-out data of its own). Finished folds are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/screen/i80-C.json
-DEFAULT_RUN := $(RUNS)/cv/screen-i80-C
+DEFAULT_RECIPE := configs/cv/screen/i80-C-short.json
+DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short
+# The same without the young tracks' windows, shipped before.
+I80_C_RECIPE := configs/cv/screen/i80-C.json
+I80_C_RUN := $(RUNS)/cv/screen-i80-C
 # Model C without the I-80 windows, shipped before: the results page's tables are its.
 C_RECIPE := configs/cv/ablation/citf-scene-real-aug-8ep-C.json
 C_RUN := $(RUNS)/cv/ablation-aug8-C-5folds
 DEFAULT_PROTOCOL := configs/cv/protocol-aug.json
+# The same scored windows with the young tracks' windows beside them to train on.
+SHORT_PROTOCOL := configs/cv/protocol-aug-short.json
 # The paper's full model (its Model F) under the same recipe, shipped before Model C: the
 # ablation and the missing-frame experiments are read against it.
 PAPER_F_RECIPE := configs/cv/citf-scene-real-aug-8ep.json
 PAPER_F_RUN := $(RUNS)/cv/citf-scene-real-aug-8ep
 
 .PHONY: default-model train-default us101-split-data
-default-model: cv-aug-data
+default-model: cv-short-data
 	$(MAKE) train-default
 
-# The training part of default-model alone, on data that cv-aug-data made.
+# The training part of default-model alone, on data that cv-short-data made.
 train-default: setup
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --jobs 2
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
 		--onnx --cv-report $(DEFAULT_RUN)/cv.json
@@ -131,21 +137,27 @@ cv-screens: cv-aug-data
 			|| exit 1; \
 	done
 
-# Screens of one change to the shipped recipe, folds 1 and 3, each paired with its folds 1
-# and 3 (finished folds are not trained again): the maneuver cross-entropy weighted 3 (19
-# min for the two folds side by side on the 2 cores).
-SHIPPED_SCREENS := i80-C-ce3
+# Screens of one change to the recipe shipped before the young tracks' windows (i80-C),
+# folds 1 and 3, each paired with its folds 1 and 3 (finished folds are not trained
+# again): the maneuver cross-entropy weighted 3, a mode head, the young tracks' windows
+# (19-23 min each for the two folds side by side on the 2 cores; the last reads
+# cv-short-data's samples).
+SHIPPED_SCREENS := i80-C-ce3 i80-C-mode-head
 .PHONY: cv-screens-shipped
-cv-screens-shipped: cv-aug-data
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
-		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+cv-screens-shipped: cv-aug-data cv-short-data
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) \
+		--out $(I80_C_RUN) --run-folds 1,3 --jobs 2
 	for s in $(SHIPPED_SCREENS); do \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe configs/cv/screen/$$s.json \
 			--out $(RUNS)/cv/screen-$$s --run-folds 1,3 --jobs 2 || exit 1; \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(RUNS)/cv/screen-$$s \
-			$(DEFAULT_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-$$s-vs-shipped.json \
+			$(I80_C_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-$$s-vs-i80.json \
 			|| exit 1; \
 	done
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN) $(I80_C_RUN) \
+		--run-folds 1,3 --out $(RUNS)/cv/screen-i80-C-short-vs-i80.json
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
@@ -163,9 +175,11 @@ cv-missing: setup
 # cv-baselines cv-scene, and configs/cv/citf-scene-*.json) are quoted there as they were
 # measured; their runs are not needed to build the page.
 .PHONY: results
-results: cv-data cv-aug-data
+results: cv-data cv-aug-data cv-short-data
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
 	$(MAKE) train-default
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) --out $(I80_C_RUN) \
+		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(C_RECIPE) --out $(C_RUN) --jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(PAPER_F_RECIPE) \
 		--out $(PAPER_F_RUN) --jobs 2
