@@ -213,7 +213,7 @@ def manifest_min_history_steps(manifest: dict[str, Any]) -> int:
         return sampler.history_steps
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError(f"manifest min_history_s must be a number of seconds, got {value!r}")
-    steps = round(value / sampler.dt_s) + 1 if math.isfinite(value) else 0
+    steps = sampler.steps_of(value) if math.isfinite(value) else 0
     if not 2 <= steps <= sampler.history_steps:
         raise ValueError(
             f"manifest min_history_s must be between {sampler.dt_s:g} and "

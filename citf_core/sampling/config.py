@@ -51,6 +51,10 @@ class SamplerConfig:
         """Time covered by the history, current step included: (H - 1) * dt."""
         return (self.history_steps - 1) * self.dt_s
 
+    def steps_of(self, history_s: float) -> int:
+        """Grid points of a history of ``history_s`` seconds, the current one included."""
+        return round(history_s / self.dt_s) + 1
+
     @property
     def maneuver_steps(self) -> int:
         """Grid steps of the +- maneuver window."""

@@ -163,7 +163,7 @@ class Derive:
     def short_history_steps(self, sampler: SamplerConfig) -> int:
         """Grid steps (current one included) of ``short_history_s`` on ``sampler``'s grid;
         ValueError unless that is at least 2 and shorter than the history."""
-        steps = round(self.short_history_s / sampler.dt_s) + 1
+        steps = sampler.steps_of(self.short_history_s)
         if not 2 <= steps < sampler.history_steps:
             raise ValueError(
                 f"the short history must be between {sampler.dt_s:g} s and "
