@@ -57,21 +57,28 @@ def offline_inputs(
     return out
 
 
+def same_as_offline(got, offline: dict[tuple[int, int], tuple[object, int]]) -> list[int]:
+    """Rows of ``got`` (TargetInputs on the grid) the offline windows hold, each checked
+    equal to its window bit for bit."""
+    rows = []
+    for i, vid in enumerate(got.ids):
+        if (vid, got.tick) in offline and got.offset_s < 1e-9:
+            ref, j = offline[(vid, got.tick)]
+            for name in FIELDS:
+                np.testing.assert_array_equal(
+                    getattr(got.inputs, name)[i], getattr(ref, name)[j], err_msg=name
+                )
+            rows.append(i)
+    return rows
+
+
 def test_inputs_equal_the_offline_sample_maker_bit_for_bit() -> None:
     snaps = highway()
     offline = offline_inputs(snaps)
     session, compared = Session(CONFIG), 0
     for snap in snaps:
         session.apply(snap)
-        got = target_inputs(session, snap, None)
-        for i, vid in enumerate(got.ids):
-            if (vid, got.tick) in offline and got.offset_s < 1e-9:
-                ref, j = offline[(vid, got.tick)]
-                for name in FIELDS:
-                    np.testing.assert_array_equal(
-                        getattr(got.inputs, name)[i], getattr(ref, name)[j], err_msg=name
-                    )
-                compared += 1
+        compared += len(same_as_offline(target_inputs(session, snap, None), offline))
     assert compared >= 4 * 8
 
 
@@ -89,14 +96,7 @@ def test_a_model_of_young_tracks_gets_them_as_the_sample_maker_cuts_them() -> No
         for vid in got.pending:  # every vehicle of the snapshot is a target or pending
             track = session.tracks.get(vid)
             assert track is None or sum(track.has(got.tick - j) for j in range(6)) < 6
-        for i, vid in enumerate(got.ids):
-            if (vid, got.tick) in offline and got.offset_s < 1e-9:
-                ref, j = offline[(vid, got.tick)]
-                for name in FIELDS:
-                    np.testing.assert_array_equal(
-                        getattr(got.inputs, name)[i], getattr(ref, name)[j], err_msg=name
-                    )
-                young += bool(seen[i] < 16)
+        young += int((seen[same_as_offline(got, offline)] < 16).sum())
     assert young >= 8
 
 
