@@ -38,8 +38,8 @@ clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
 # The shipped default model (about 2 h after make cv-short-data on the 2-core CPU machine:
-# the five folds, whose held-out metrics the manifest records, then the final run, 45 min
-# on 2 threads): the recipe that the cross-validation chose (configs/cv/screen/i80-C-short.json:
+# the five folds, whose held-out metrics the manifest records, then the final run, 42 min
+# on one thread beside the folds): the recipe that the cross-validation chose (configs/cv/screen/i80-C-short.json:
 # the scene-centric CITF reading absolute pair features, the paper's Model C, on both
 # domains' real scenes with their mirrored, smoothed and thinned copies, the windows of
 # their young tracks (seen 1-3 s) and the I-80 car-following windows, 8 epochs;
