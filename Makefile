@@ -141,7 +141,7 @@ cv-screens: cv-aug-data
 # folds 1 and 3, each paired with its folds 1 and 3 (finished folds are not trained
 # again): the maneuver cross-entropy weighted 3, a mode head, the young tracks' windows
 # (19-23 min each for the two folds side by side on the 2 cores; the last reads
-# cv-short-data's samples).
+# cv-short-data's samples), then the LSTM baseline with the shipped recipe (54 min).
 SHIPPED_SCREENS := i80-C-ce3 i80-C-mode-head
 .PHONY: cv-screens-shipped
 cv-screens-shipped: cv-aug-data cv-short-data
@@ -158,6 +158,10 @@ cv-screens-shipped: cv-aug-data cv-short-data
 		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN) $(I80_C_RUN) \
 		--run-folds 1,3 --out $(RUNS)/cv/screen-i80-C-short-vs-i80.json
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe configs/cv/screen/lstm-i80-short.json \
+		--out $(RUNS)/cv/screen-lstm-i80-short --run-folds 1,3 --jobs 2
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN) \
+		$(RUNS)/cv/screen-lstm-i80-short --run-folds 1,3 --out $(RUNS)/cv/short-vs-lstm-short.json
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
