@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from citf_core.crossval.data import load_domain, read_manifests, subset
-from citf_core.crossval.fold import _stats, per_recording, run_model
+from citf_core.crossval.fold import per_recording, run_model, window_stats
 from citf_core.crossval.protocol import Protocol
 from citf_core.crossval.report import by_group
 from citf_core.evaluation.bootstrap import bootstrap_report, draw_counts
@@ -51,11 +51,11 @@ def main() -> None:
             if not young.size:
                 raise SystemExit(f"{args.protocol}: domain {spec.name} has no short windows")
             test = subset(domain.samples, young)
-            recordings, sums = per_recording(_stats(cv, test, dt_s, 0), test.recording)
+            recordings, sums = per_recording(window_stats(cv, test, dt_s, 0), test.recording)
             names.append(recordings)
             cv_sums.append(sums)
             for run in args.runs:
-                stats = _stats(run_model(run, f), test, dt_s, 0)
+                stats = window_stats(run_model(run, f), test, dt_s, 0)
                 run_sums[run].append(per_recording(stats, test.recording)[1])
         all_names = np.concatenate(names)
         groups, ref = by_group(all_names, np.concatenate(cv_sums), spec.group_regex)

@@ -197,7 +197,7 @@ def _untrained(spec: str) -> torch.nn.Module:
     return load_any_model(spec).module
 
 
-def _stats(
+def window_stats(
     model: torch.nn.Module, samples: SampleTensors, dt_s: float, drop_frames: int
 ) -> np.ndarray:
     """Per-window statistics of ``model``; with ``drop_frames`` k > 0 every window's
@@ -285,9 +285,11 @@ def run_fold(
     }
     for d in domains:
         test = subset(d.samples, d.windows([fold]))
-        stats = _stats(model, test, dt_s, drop_frames)
+        stats = window_stats(model, test, dt_s, drop_frames)
         recordings, model_sums = per_recording(stats, test.recording)
-        _, ref_sums = per_recording(_stats(reference, test, dt_s, drop_frames), test.recording)
+        _, ref_sums = per_recording(
+            window_stats(reference, test, dt_s, drop_frames), test.recording
+        )
         arrays |= {
             f"{d.name}/recordings": recordings,
             f"{d.name}/model": model_sums,
