@@ -244,7 +244,7 @@ cv-aug-data: cv-data
 		--no-progress
 
 # The same with every young track's windows (seen 1-3 s) beside them, for recipes that
-# train on them (configs/cv/protocol-aug-short.json; about 3 min per domain).
+# train on them (configs/cv/protocol-aug-short.json; 21-27 s a domain, both side by side).
 .PHONY: cv-short-data
 cv-short-data: cv-data
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(DATA)/cv-aug-short/us101 --stride 1 \
