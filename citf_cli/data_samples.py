@@ -35,6 +35,13 @@ def add_samples(sub: Any) -> None:
     p.add_argument("--stride", type=int, default=5, help="grid steps between windows")
     p.add_argument("--max-neighbors", type=int, default=8, help="K neighbours per target")
     p.add_argument(
+        "--neighbor-ahead-scale",
+        type=float,
+        default=1.0,
+        help="count a vehicle ahead of the target this many times nearer when choosing its "
+        "neighbours (default 1: plain distance)",
+    )
+    p.add_argument(
         "--split-by",
         default="track",
         help="track (default), recording, or none (all in train: for citf cv's folds)",
@@ -171,7 +178,9 @@ def run_samples(args: argparse.Namespace) -> int:
             raise CliError(f"{path}: no such file")
     _check_replaceable(args.out, args.inputs)
     try:
-        sampler = SamplerConfig(max_neighbors=args.max_neighbors)
+        sampler = SamplerConfig(
+            max_neighbors=args.max_neighbors, neighbor_ahead_scale=args.neighbor_ahead_scale
+        )
         rule = SplitRule(
             by=args.split_by,
             group_regex=args.group_regex,

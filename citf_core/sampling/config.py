@@ -14,6 +14,9 @@ class SamplerConfig:
     dt_s: the model's time grid (5 Hz). history_steps: H grid points up to and including
     the current time (16 = 3 s). future_steps: F points after it (25 = 5 s).
     max_neighbors: K nearest vehicles within neighbor_radius_m at the current time.
+    neighbor_ahead_scale: a vehicle ahead of the target (along its frame's heading) counts
+    as this many times nearer, for the K nearest and the radius alike: above 1 the
+    neighbours reach further down the target's road, where a slowdown comes from.
     heading_min_speed_mps: below this the target frame's heading comes from the last
     displacement (or the given heading) instead of the velocity.
     maneuver_window_s, lateral_threshold_m, turn_threshold_deg, lane_change_min_m: a lateral
@@ -29,6 +32,7 @@ class SamplerConfig:
     future_steps: int = 25
     max_neighbors: int = 8
     neighbor_radius_m: float = 50.0
+    neighbor_ahead_scale: float = 1.0
     heading_min_speed_mps: float = 1.0
     maneuver_window_s: float = 4.0
     lateral_threshold_m: float = 1.8

@@ -84,7 +84,7 @@ def build_scene(
         behaviour=feats[..., N_SAFETY:],
         history_mask=mask.copy(),
         vehicle_heading_rad=heading,
-        neighbors=nearest_neighbors(kin[:, -1, :2], rows, config).astype(np.int64),
+        neighbors=nearest_neighbors(kin[:, -1, :2], rows, heading, config).astype(np.int64),
         targets=targets,
         origin_xy_m=kin[targets, -1, :2],
         heading_rad=heading[targets],

@@ -70,13 +70,20 @@ class SampleArrays:
 
 
 def nearest_neighbors(
-    current_xy_m: np.ndarray, targets: np.ndarray, config: SamplerConfig
+    current_xy_m: np.ndarray, targets: np.ndarray, heading_rad: np.ndarray, config: SamplerConfig
 ) -> np.ndarray:
     """(B, K) scene rows of each target's K nearest vehicles within the radius, -1 padded.
 
-    current_xy_m: (V, 2) positions now. targets: (B,) scene rows.
+    current_xy_m: (V, 2) positions now. targets: (B,) scene rows. heading_rad: (B,) the
+    targets' frame headings: the part of a distance ahead of the target counts divided by
+    ``config.neighbor_ahead_scale``.
     """
-    d = np.linalg.norm(current_xy_m[targets][:, None, :] - current_xy_m[None, :, :], axis=-1)
+    offset = current_xy_m[targets][:, None, :] - current_xy_m[None, :, :]  # (B, V, 2)
+    if config.neighbor_ahead_scale != 1.0:
+        forward = np.stack([np.cos(heading_rad), np.sin(heading_rad)], -1)[:, None, :]
+        ahead_m = np.maximum(-(offset * forward).sum(-1), 0.0)  # (B, V)
+        offset = offset + (1.0 - 1.0 / config.neighbor_ahead_scale) * ahead_m[..., None] * forward
+    d = np.linalg.norm(offset, axis=-1)
     d[np.arange(targets.size), targets] = np.inf
     d[d > config.neighbor_radius_m] = np.inf
     k = min(config.max_neighbors, current_xy_m.shape[0])
@@ -106,11 +113,6 @@ def build_samples(
     targets = np.asarray(targets, dtype=np.int64)
     check_targets_observed(scene, targets, partial)
     kin = scene.kinematics
-    agents = np.concatenate(
-        [targets[:, None], nearest_neighbors(kin[:, -1, :2], targets, config)], 1
-    )
-    valid = agents >= 0
-    rows = np.where(valid, agents, 0)
     origin = kin[targets, -1, :2]
     heading = target_heading(
         filled_history_xy(kin[targets, :, :2], scene.mask[targets]),
@@ -118,6 +120,11 @@ def build_samples(
         scene.heading_rad[targets],
         config.heading_min_speed_mps,
     )
+    agents = np.concatenate(
+        [targets[:, None], nearest_neighbors(kin[:, -1, :2], targets, heading, config)], 1
+    )
+    valid = agents >= 0
+    rows = np.where(valid, agents, 0)
     rot = rotation(heading)
     hist_mask = scene.mask[rows] & valid[:, :, None]
     local = np.concatenate(

@@ -10,6 +10,7 @@ import torch
 
 from citf_core.features import FEATURE_SCHEMA_VERSION, FeatureConfig
 from citf_core.model.registry import SCENE_KINDS
+from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.shards import SampleTensors, load_split
 from citf_core.training.config import TrainConfig
 from citf_core.training.distributed import finish, init_world
@@ -43,13 +44,19 @@ def check_same_windows(manifests: dict[str, dict[str, Any]]) -> None:
     first_dir, first = next(iter(manifests.items()))
     for d, m in manifests.items():
         for key in ("sampler", "features"):
-            a, b = first.get(key) or {}, m.get(key) or {}
+            a, b = _filled(key, first.get(key) or {}), _filled(key, m.get(key) or {})
             diff = sorted(k for k in {*a, *b} if a.get(k) != b.get(k))
             if diff:
                 raise ValueError(
                     f"{d} and {first_dir} were made with different {key} configurations "
                     f"(differ in {diff}): make them with the same options"
                 )
+
+
+def _filled(key: str, record: dict[str, Any]) -> dict[str, Any]:
+    """A sampler record with the fields it predates at their defaults (samples made before
+    a field existed were cut as its default cuts them); other records as they are."""
+    return {**SamplerConfig().to_dict(), **record} if key == "sampler" else record
 
 
 def _clear_run(out_dir: Path, replace: bool) -> None:

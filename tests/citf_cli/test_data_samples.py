@@ -39,6 +39,7 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
     )
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["sampler"]["history_steps"] == 16 and manifest["feature_schema_version"] == 1
+    assert manifest["sampler"]["neighbor_ahead_scale"] == 1.0
     assert sum(manifest["counts"].values()) > 0
     assert "wrote" in capsys.readouterr().out
 
@@ -54,6 +55,8 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--thin", "0"], "--thin must be in (0, 1)"),
         (["--short-history", "nan"], "--short-history must be a positive number of seconds"),
         (["--short-history", "3"], "the short history must be between 0.2 s and 2.8 s, got 3 s"),
+        (["--neighbor-ahead-scale", "0"], "neighbor_ahead_scale must be a positive finite"),
+        (["--neighbor-ahead-scale", "inf"], "neighbor_ahead_scale must be a positive finite"),
         (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
         # a typo: its scenes went to train, and val stayed empty without a word
         (

@@ -38,8 +38,19 @@ def test_frames_round_trip_and_heading_rules() -> None:
 
 def test_neighbours_are_nearest_within_radius_and_padded() -> None:
     pos = np.array([[0.0, 0.0], [10.0, 0.0], [-5.0, 0.0], [100.0, 0.0], [30.0, 3.0]])
-    rows = nearest_neighbors(pos, np.array([0, 3]), SamplerConfig(max_neighbors=3))
+    rows = nearest_neighbors(pos, np.array([0, 3]), np.zeros(2), SamplerConfig(max_neighbors=3))
     assert rows.tolist() == [[2, 1, 4], [-1, -1, -1]]
+
+
+def test_neighbours_ahead_count_nearer_by_the_ahead_scale() -> None:
+    # target 0 heading along +y: 30 m ahead, 12 m behind, 3.5 m beside, 120 m ahead
+    pos = np.array([[5.0, 5.0], [5.0, 35.0], [5.0, -7.0], [8.5, 5.0], [5.0, 125.0]])
+    heading = np.array([np.pi / 2])
+    plain = nearest_neighbors(pos, np.array([0]), heading, SamplerConfig(max_neighbors=4))
+    assert plain.tolist() == [[3, 2, 1, -1]]  # 120 m is outside the 50 m radius
+    ahead = SamplerConfig(max_neighbors=4, neighbor_ahead_scale=3.0)
+    assert nearest_neighbors(pos, np.array([0]), heading, ahead).tolist() == [[3, 1, 2, 4]]
+    assert nearest_neighbors(pos, np.array([0]), -heading, ahead).tolist() == [[3, 2, 1, -1]]
 
 
 def test_samples_are_in_the_target_frame() -> None:

@@ -35,7 +35,7 @@ def replay(snaps: list[Snapshot], session: Session | None = None) -> Session:
 
 
 def offline_inputs(
-    snaps: list[Snapshot], short_history_steps: int | None = None
+    snaps: list[Snapshot], short_history_steps: int | None = None, config: SessionConfig = CONFIG
 ) -> dict[tuple[int, int], tuple[object, int]]:
     rows = [(s.timestamp_s, o) for s in snaps for o in s.vehicles]
     rec = grid_recording(
@@ -45,15 +45,15 @@ def offline_inputs(
         np.array([[o.x_m, o.y_m, o.vx_mps, o.vy_mps, o.ax_mps2, o.ay_mps2] for _, o in rows]),
         np.array([o.heading_rad for _, o in rows]),
         np.full(len(rows), np.nan),
-        CONFIG.sampler.dt_s,
+        config.sampler.dt_s,
     )
     out = {}
     samples = make_samples(
-        rec, CONFIG.sampler, CONFIG.features, stride=1, short_history_steps=short_history_steps
+        rec, config.sampler, config.features, stride=1, short_history_steps=short_history_steps
     )
     for s in samples:
         for i, (v, t) in enumerate(zip(s.vehicle_id, s.t_s, strict=True)):
-            out[(int(v), round(t / CONFIG.sampler.dt_s))] = (s.inputs, i)
+            out[(int(v), round(t / config.sampler.dt_s))] = (s.inputs, i)
     return out
 
 
@@ -72,14 +72,30 @@ def same_as_offline(got, offline: dict[tuple[int, int], tuple[object, int]]) -> 
     return rows
 
 
-def test_inputs_equal_the_offline_sample_maker_bit_for_bit() -> None:
-    snaps = highway()
-    offline = offline_inputs(snaps)
-    session, compared = Session(CONFIG), 0
+# 3 of 5 neighbours, chosen by plain distance or reaching further ahead
+NEAREST_3 = replace(CONFIG, sampler=SamplerConfig(max_neighbors=3))
+AHEAD_3 = replace(CONFIG, sampler=SamplerConfig(max_neighbors=3, neighbor_ahead_scale=3.0))
+
+
+@pytest.mark.parametrize("config", [CONFIG, NEAREST_3, AHEAD_3], ids=["all", "nearest", "ahead"])
+def test_inputs_equal_the_offline_sample_maker_bit_for_bit(config: SessionConfig) -> None:
+    snaps = highway(n_vehicles=6)
+    offline = offline_inputs(snaps, config=config)
+    session, compared = Session(config), 0
     for snap in snaps:
         session.apply(snap)
         compared += len(same_as_offline(target_inputs(session, snap, None), offline))
-    assert compared >= 4 * 8
+    assert compared >= 6 * 8
+
+
+def test_the_ahead_scale_changes_which_neighbours_a_target_gets() -> None:
+    snap = highway(n_vehicles=6)[-1]
+    got = [
+        target_inputs(replay(highway(n_vehicles=6), Session(c)), snap, None).inputs
+        for c in (NEAREST_3, AHEAD_3)
+    ]
+    ahead = [(g.kinematics[:, 1:, -1, 0] > 0).sum() for g in got]
+    assert ahead[1] > ahead[0]
 
 
 def test_a_model_of_young_tracks_gets_them_as_the_sample_maker_cuts_them() -> None:
