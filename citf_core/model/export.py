@@ -146,11 +146,12 @@ def export_model(
     with tempfile.TemporaryDirectory(dir=out, prefix=".export-") as staging:
         stage = Path(staging)
         script_model(model).save(str(stage / MODEL_FILE))
+        k = int(manifest["sampler_config"]["max_neighbors"])
         if program:
-            export_program(model, stage)
+            export_program(model, stage, k)
             manifest["program_file"] = PROGRAM_FILE
         if onnx:
-            export_onnx(model, stage)
+            export_onnx(model, stage, k)
             manifest["onnx_file"] = ONNX_FILE
         for file in stage.iterdir():
             os.replace(file, out / file.name)

@@ -42,15 +42,17 @@ _EXPORT_NOISE = (
 )
 
 
-def export_onnx(model: nn.Module, out_dir: Path) -> Path:
+def export_onnx(model: nn.Module, out_dir: Path, max_neighbors: int) -> Path:
     """Write ``out_dir/model.onnx``: the ONNX graph of an eval-mode scene-centric ``model``
-    (ValueError for the other forms: the paper form's ``cdist`` has no ONNX function)."""
+    for neighbour tables of ``max_neighbors`` columns (the sampler's); ValueError for the
+    other forms (the paper form's ``cdist`` has no ONNX function)."""
     if not wants_scene(model):
         raise ValueError("ONNX export is for the scene-centric model (kind citf-scene) only")
     was_training = model.training
     model.eval()
     try:
-        inputs, dims = example_inputs(model, int(model.history_steps))  # type: ignore[arg-type]
+        history: Any = model.history_steps
+        inputs, dims = example_inputs(model, int(history), max_neighbors)
         with warnings.catch_warnings():
             for message in _EXPORT_NOISE:
                 warnings.filterwarnings("ignore", message=message)

@@ -46,11 +46,12 @@ class Traced(nn.Module):
 Example = tuple[tuple[Tensor, ...], tuple[dict[int, Any], ...]]
 
 
-def example_inputs(model: nn.Module, h: int) -> Example:
-    """Example inputs of the model's form (h history steps) and their dynamic dimensions."""
+def example_inputs(model: nn.Module, h: int, k: int) -> Example:
+    """Example inputs of the model's form (h history steps, K = k neighbours: both fixed
+    in the exported graph) and their dynamic dimensions."""
     inputs: tuple[Tensor, ...]
     if wants_scene(model):
-        v, k, b = 6, 8, 3
+        v, b = 6, 3
         rows = torch.arange(v)
         neighbors = torch.stack([(rows + j) % v for j in range(1, k + 1)], dim=1)
         neighbors[:, v - 1 :] = -1
@@ -68,7 +69,7 @@ def example_inputs(model: nn.Module, h: int) -> Example:
         vehicles = torch.export.Dim("V", min=2, max=_MAX_ROWS)
         targets = torch.export.Dim("B", min=1, max=_MAX_ROWS)
         return inputs, (*({0: vehicles},) * 6, {0: targets})
-    b, n = 3, 9
+    b, n = 3, k + 1
     agent_mask = torch.ones(b, n, dtype=torch.bool)
     inputs = (
         torch.zeros(b, n, h, 6),
@@ -81,13 +82,14 @@ def example_inputs(model: nn.Module, h: int) -> Example:
     return inputs, ({0: batch},) * 5
 
 
-def export_program(model: nn.Module, out_dir: Path) -> Path:
-    """Write ``out_dir/model.pt2``: ``torch.export`` of an eval-mode ``model``."""
+def export_program(model: nn.Module, out_dir: Path, max_neighbors: int) -> Path:
+    """Write ``out_dir/model.pt2``: ``torch.export`` of an eval-mode ``model`` for windows
+    of ``max_neighbors`` neighbours (the sampler's)."""
     was_training = model.training
     model.eval()
     try:
         history: Any = model.history_steps
-        inputs, dims = example_inputs(model, int(history))
+        inputs, dims = example_inputs(model, int(history), max_neighbors)
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=_FLAT_WEIGHTS, category=UserWarning)
             program = torch.export.export(Traced(model), inputs, dynamic_shapes=(dims,))

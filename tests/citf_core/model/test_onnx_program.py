@@ -92,7 +92,7 @@ def test_a_failed_export_leaves_the_directory_as_it_was(
     out = Path(shutil.copytree(onnx_dir, tmp_path / "kept"))
     before = {p.name: p.read_bytes() for p in out.iterdir()}
 
-    def fails(model: torch.nn.Module, out_dir: Path) -> Path:
+    def fails(model: torch.nn.Module, out_dir: Path, max_neighbors: int) -> Path:
         raise RuntimeError("the exporter failed")
 
     monkeypatch.setattr(onnx_program, "export_onnx", fails)
@@ -108,3 +108,19 @@ def test_an_export_without_onnx_drops_an_earlier_graph(onnx_dir: Path, tmp_path:
     export_model(build_model("citf-scene").eval(), out)
     assert not (out / ONNX_FILE).exists()
     assert "onnx_file" not in json.loads((out / "manifest.json").read_text())
+
+
+def test_every_form_takes_the_samplers_neighbour_count(tmp_path: Path) -> None:
+    sampler = SamplerConfig(max_neighbors=12, neighbor_ahead_scale=3.0)
+    torch.manual_seed(0)
+    out = export_model(
+        build_model("citf-scene").eval(),
+        tmp_path / "k12",
+        training_summary={"sampler": sampler.to_dict()},
+        program=True,
+        onnx=True,
+    )
+    batch = build_scene(highway(v=16, seed=2), np.arange(3, 9), sampler).to_batch()
+    assert batch.neighbors.shape[1] == 12
+    forms = [load_exported(out, runtime=r) for r in ("torchscript", "export", "onnx")]
+    assert all(_close(forms[0].predict(batch), f.predict(batch)) for f in forms[1:])
