@@ -37,20 +37,26 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (about 2 h after make cv-short-data on the 2-core CPU machine:
-# the five folds, whose held-out metrics the manifest records, then the final run, 42 min
-# on one thread beside the folds): the recipe that the cross-validation chose (configs/cv/screen/i80-C-short.json:
-# the scene-centric CITF reading absolute pair features, the paper's Model C, on both
-# domains' real scenes with their mirrored, smoothed and thinned copies, the windows of
-# their young tracks (seen 1-3 s) and the I-80 car-following windows, 8 epochs;
+# The shipped default model (about 2 h after make cv-ahead-data on the 2-core CPU machine:
+# the five folds, two at a time, whose held-out metrics the manifest records, then the
+# final run): the recipe that the cross-validation chose
+# (configs/cv/screen/i80-C-short-ahead3-k12.json: the scene-centric CITF reading absolute
+# pair features, the paper's Model C, with 12 neighbours chosen reaching down the road, on
+# both domains' real scenes with their mirrored, smoothed and thinned copies, the windows
+# of their young tracks (seen 1-3 s) and the I-80 car-following windows, 8 epochs;
 # docs/default-model.md, docs/results.md), trained on every fold, its last checkpoint
 # exported (TorchScript and ONNX) with the recipe's held-out metrics (the final run has no
 # held-out data of its own). Finished folds are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/screen/i80-C-short.json
-DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short
+DEFAULT_RECIPE := configs/cv/screen/i80-C-short-ahead3-k12.json
+DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short-ahead3-k12
+# Its windows: the protocol's scored windows, with 12 neighbours reaching down the road.
+AHEAD_PROTOCOL := configs/cv/protocol-ahead3-k12.json
+# The same with the 8 nearest neighbours, shipped before.
+SHORT_RECIPE := configs/cv/screen/i80-C-short.json
+SHORT_RUN := $(RUNS)/cv/screen-i80-C-short
 # The same without the young tracks' windows, shipped before.
 I80_C_RECIPE := configs/cv/screen/i80-C.json
 I80_C_RUN := $(RUNS)/cv/screen-i80-C
@@ -66,14 +72,14 @@ PAPER_F_RECIPE := configs/cv/citf-scene-real-aug-8ep.json
 PAPER_F_RUN := $(RUNS)/cv/citf-scene-real-aug-8ep
 
 .PHONY: default-model train-default us101-split-data
-default-model: cv-short-data
+default-model: cv-ahead-data
 	$(MAKE) train-default
 
-# The training part of default-model alone, on data that cv-short-data made.
+# The training part of default-model alone, on data that cv-ahead-data made.
 train-default: setup
-	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --jobs 2
-	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
 		--onnx --cv-report $(DEFAULT_RUN)/cv.json
@@ -141,10 +147,12 @@ cv-screens: cv-aug-data
 # folds 1 and 3, each paired with its folds 1 and 3 (finished folds are not trained
 # again): the maneuver cross-entropy weighted 3, a mode head, the young tracks' windows
 # (19-23 min each for the two folds side by side on the 2 cores; the last reads
-# cv-short-data's samples), then the LSTM baseline with the shipped recipe (54 min).
+# cv-short-data's samples), then the LSTM baseline with that recipe (54 min). Then the
+# neighbours reaching down the road, 8 and 12 of them, against the young tracks' recipe
+# (22-30 min each).
 SHIPPED_SCREENS := i80-C-ce3 i80-C-mode-head
 .PHONY: cv-screens-shipped
-cv-screens-shipped: cv-aug-data cv-short-data
+cv-screens-shipped: cv-aug-data cv-short-data cv-ahead-data
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) \
 		--out $(I80_C_RUN) --run-folds 1,3 --jobs 2
 	for s in $(SHIPPED_SCREENS); do \
@@ -154,14 +162,23 @@ cv-screens-shipped: cv-aug-data cv-short-data
 			$(I80_C_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-$$s-vs-i80.json \
 			|| exit 1; \
 	done
-	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
-		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN) $(I80_C_RUN) \
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(SHORT_RECIPE) \
+		--out $(SHORT_RUN) --run-folds 1,3 --jobs 2
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(SHORT_RUN) $(I80_C_RUN) \
 		--run-folds 1,3 --out $(RUNS)/cv/screen-i80-C-short-vs-i80.json
 	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe configs/cv/screen/lstm-i80-short.json \
 		--out $(RUNS)/cv/screen-lstm-i80-short --run-folds 1,3 --jobs 2
-	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN) \
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(SHORT_RUN) \
 		$(RUNS)/cv/screen-lstm-i80-short --run-folds 1,3 --out $(RUNS)/cv/short-vs-lstm-short.json
+	$(BIN)/citf cv --protocol configs/cv/protocol-ahead3.json \
+		--recipe configs/cv/screen/i80-C-short-ahead3.json \
+		--out $(RUNS)/cv/screen-i80-C-short-ahead3 --run-folds 1,3 --jobs 2
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	for r in screen-i80-C-short-ahead3 screen-i80-C-short-ahead3-k12; do \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(RUNS)/cv/$$r $(SHORT_RUN) \
+			--run-folds 1,3 --out $(RUNS)/cv/$$r-vs-short.json || exit 1; \
+	done
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
@@ -179,9 +196,11 @@ cv-missing: setup
 # cv-baselines cv-scene, and configs/cv/citf-scene-*.json) are quoted there as they were
 # measured; their runs are not needed to build the page.
 .PHONY: results
-results: cv-data cv-aug-data cv-short-data
+results: cv-data cv-aug-data cv-short-data cv-ahead-data
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
 	$(MAKE) train-default
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(SHORT_RECIPE) --out $(SHORT_RUN) \
+		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) --out $(I80_C_RUN) \
 		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(C_RECIPE) --out $(C_RUN) --jobs 2
@@ -253,6 +272,26 @@ cv-short-data: cv-data
 	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(DATA)/cv-aug-short/lankershim \
 		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
 		--short-history 1.0 --no-progress
+
+# The same windows with the neighbours chosen reaching down the road (a vehicle ahead
+# counts 3 times nearer; docs/data.md), 12 of them (the shipped recipe's,
+# configs/cv/protocol-ahead3-k12.json) and 8 (a screen's, configs/cv/protocol-ahead3.json),
+# with the I-80 windows cut the same way; about 1.5 min a set.
+AHEAD_DATA := $(DATA)/cv-ahead3-k12
+define ahead_samples
+	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(1)/us101 --stride 1 \
+		--split-by none --group-regex 'US101-(\d+)_' --mirror --smooth --thin 0.25 \
+		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) --no-progress
+	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(1)/lankershim \
+		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
+		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) --no-progress
+	$(BIN)/citf data samples $(DATA)/i80.parquet --out $(1)/i80 --stride 1 \
+		--split-by none --neighbor-ahead-scale 3 --max-neighbors $(2) --no-progress
+endef
+.PHONY: cv-ahead-data
+cv-ahead-data: cv-data
+	$(call ahead_samples,$(AHEAD_DATA),12)
+	$(call ahead_samples,$(DATA)/cv-ahead3,8)
 
 cv-baselines: setup
 	mkdir -p $(RUNS)/cv
