@@ -7,7 +7,7 @@ For models whose windows differ in the neighbour table only (K nearest, or reach
 the road: ``citf data samples --max-neighbors / --neighbor-ahead-scale``): the same real
 frames of 30-40 vehicles (every target of each frame) cut by each model's samples, timed
 in ONNX Runtime as the service runs it (two parts, ``CITF_INFERENCE_PARTS=2``) and on
-one session of two spinning threads, in rounds (:func:`runtimes._time_blocks`). Prints
+one session of two spinning threads, in rounds (:func:`runtimes.time_blocks`). Prints
 the median ms of each and B's ratio to A. Both models must have been exported with
 ``--onnx``; the two samples folders must hold the same frames.
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from runtimes import _time_blocks, onnx_form  # the bench folder is not a package
+from runtimes import onnx_form, time_blocks  # the bench folder is not a package
 from scene import dense_frames
 
 from citf_core.model import load_exported
@@ -72,13 +72,12 @@ def main() -> None:
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for i, count in enumerate(args.scenes):
         calls = {
-            f"{n} {form}": functools.partial(predict, m, runs[n][0][i])
+            f"{n} {form}": functools.partial(predict, runs[n][2][form], runs[n][0][i])
             for form in ("2 parts", "2 threads")
             for n in ("A", "B")
-            for m in [runs[n][2][form]]
         }
         with torch.no_grad():
-            ms = _time_blocks(calls, args.repeats)
+            ms = time_blocks(calls, args.repeats)
         a, b = runs["A"][0][i], runs["B"][0][i]
         cells = []
         for form in ("2 parts", "2 threads"):

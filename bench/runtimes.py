@@ -91,19 +91,19 @@ def print_times(
     repeats: int,
 ) -> None:
     """A markdown table of each form's median ms on the first S frames side by side, for
-    each S of ``scenes``, the forms timed in rounds (:func:`_time_blocks`)."""
+    each S of ``scenes``, the forms timed in rounds (:func:`time_blocks`)."""
     print("| frames | targets | " + " | ".join(f"{k} ms" for k in forms) + " |")
     print("|---:|---:|" + "---:|" * len(forms))
     for count in scenes:
         batch = concat_scenes([samples.scene_batch(f) for f in frames[:count]])
         calls = {k: functools.partial(predict, m, batch) for k, m in forms.items()}
         with torch.no_grad():
-            ms = _time_blocks(calls, repeats)
+            ms = time_blocks(calls, repeats)
         cells = " | ".join(f"{ms[k]:.2f}" for k in forms)
         print(f"| {count} | {batch.size} | {cells} |", flush=True)
 
 
-def _time_blocks(
+def time_blocks(
     fns: dict[str, Callable[[], object]], repeats: int, block: int = 5, untimed: int = 2
 ) -> dict[str, float]:
     """Median ms of each callable over ``repeats`` timed calls, in rounds of ``untimed``
