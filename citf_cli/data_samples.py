@@ -42,6 +42,13 @@ def add_samples(sub: Any) -> None:
         "neighbours (default 1: plain distance)",
     )
     p.add_argument(
+        "--neighbor-lateral-scale",
+        type=float,
+        default=1.0,
+        help="count the part of a distance across the target's heading this many times "
+        "when choosing its neighbours (default 1; above 1 its own and next lanes first)",
+    )
+    p.add_argument(
         "--split-by",
         default="track",
         help="track (default), recording, or none (all in train: for citf cv's folds)",
@@ -179,7 +186,9 @@ def run_samples(args: argparse.Namespace) -> int:
     _check_replaceable(args.out, args.inputs)
     try:
         sampler = SamplerConfig(
-            max_neighbors=args.max_neighbors, neighbor_ahead_scale=args.neighbor_ahead_scale
+            max_neighbors=args.max_neighbors,
+            neighbor_ahead_scale=args.neighbor_ahead_scale,
+            neighbor_lateral_scale=args.neighbor_lateral_scale,
         )
         rule = SplitRule(
             by=args.split_by,

@@ -17,6 +17,9 @@ class SamplerConfig:
     neighbor_ahead_scale: a vehicle ahead of the target (along its frame's heading) counts
     as this many times nearer, for the K nearest and the radius alike: above 1 the
     neighbours reach further down the target's road, where a slowdown comes from.
+    neighbor_lateral_scale: the part of a distance across the target's heading counts this
+    many times: above 1 the vehicles of the target's own and next lanes come before those
+    of lanes further away.
     heading_min_speed_mps: below this the target frame's heading comes from the last
     displacement (or the given heading) instead of the velocity.
     maneuver_window_s, lateral_threshold_m, turn_threshold_deg, lane_change_min_m: a lateral
@@ -33,6 +36,7 @@ class SamplerConfig:
     max_neighbors: int = 8
     neighbor_radius_m: float = 50.0
     neighbor_ahead_scale: float = 1.0
+    neighbor_lateral_scale: float = 1.0
     heading_min_speed_mps: float = 1.0
     maneuver_window_s: float = 4.0
     lateral_threshold_m: float = 1.8

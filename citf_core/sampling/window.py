@@ -76,13 +76,19 @@ def nearest_neighbors(
 
     current_xy_m: (V, 2) positions now. targets: (B,) scene rows. heading_rad: (B,) the
     targets' frame headings: the part of a distance ahead of the target counts divided by
-    ``config.neighbor_ahead_scale``.
+    ``config.neighbor_ahead_scale`` and the part across it counts times
+    ``config.neighbor_lateral_scale``.
     """
     offset = current_xy_m[targets][:, None, :] - current_xy_m[None, :, :]  # (B, V, 2)
+    cos, sin = np.cos(heading_rad)[:, None, None], np.sin(heading_rad)[:, None, None]
     if config.neighbor_ahead_scale != 1.0:
-        forward = np.stack([np.cos(heading_rad), np.sin(heading_rad)], -1)[:, None, :]
+        forward = np.concatenate([cos, sin], -1)
         ahead_m = np.maximum(-(offset * forward).sum(-1), 0.0)  # (B, V)
         offset = offset + (1.0 - 1.0 / config.neighbor_ahead_scale) * ahead_m[..., None] * forward
+    if config.neighbor_lateral_scale != 1.0:
+        left = np.concatenate([-sin, cos], -1)
+        across_m = (offset * left).sum(-1)  # (B, V)
+        offset = offset + (config.neighbor_lateral_scale - 1.0) * across_m[..., None] * left
     d = np.linalg.norm(offset, axis=-1)
     d[np.arange(targets.size), targets] = np.inf
     d[d > config.neighbor_radius_m] = np.inf

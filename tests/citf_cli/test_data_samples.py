@@ -57,6 +57,7 @@ def test_writes_shards_and_manifest(tmp_path: Path, capsys: pytest.CaptureFixtur
         (["--short-history", "3"], "the short history must be between 0.2 s and 2.8 s, got 3 s"),
         (["--neighbor-ahead-scale", "0"], "neighbor_ahead_scale must be a positive finite"),
         (["--neighbor-ahead-scale", "inf"], "neighbor_ahead_scale must be a positive finite"),
+        (["--neighbor-lateral-scale", "-1"], "neighbor_lateral_scale must be a positive finite"),
         (["--split-by", "recording", "--group-regex", "("], "not a regular expression"),
         # a typo: its scenes went to train, and val stayed empty without a word
         (

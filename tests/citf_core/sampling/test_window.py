@@ -53,6 +53,19 @@ def test_neighbours_ahead_count_nearer_by_the_ahead_scale() -> None:
     assert nearest_neighbors(pos, np.array([0]), -heading, ahead).tolist() == [[3, 2, 1, -1]]
 
 
+def test_neighbours_across_count_farther_by_the_lateral_scale() -> None:
+    # target 0 heading along +y: 9 m ahead in its lane, 7 m beside, 30 m ahead two lanes over
+    pos = np.array([[5.0, 5.0], [5.0, 14.0], [12.0, 5.0], [12.0, 35.0], [5.0, 40.0]])
+    heading = np.array([np.pi / 2])
+    plain = nearest_neighbors(pos, np.array([0]), heading, SamplerConfig(max_neighbors=3))
+    assert plain.tolist() == [[2, 1, 3]]
+    lanes = SamplerConfig(max_neighbors=3, neighbor_lateral_scale=3.0)  # 21 m beside
+    assert nearest_neighbors(pos, np.array([0]), heading, lanes).tolist() == [[1, 2, 4]]
+    both = SamplerConfig(max_neighbors=3, neighbor_ahead_scale=3.0, neighbor_lateral_scale=3.0)
+    # 3 m, 11.7 m (35 m ahead), 21 m, and sqrt(10^2 + 21^2) = 23.3 m two lanes over
+    assert nearest_neighbors(pos, np.array([0]), heading, both).tolist() == [[1, 4, 2]]
+
+
 def test_samples_are_in_the_target_frame() -> None:
     pos = np.array([[0.0, 0.0], [20.0, 3.5], [500.0, 0.0]])
     vel = np.array([[0.0, 10.0], [0.0, 10.0], [5.0, 0.0]])  # heading north

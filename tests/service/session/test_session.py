@@ -72,12 +72,18 @@ def same_as_offline(got, offline: dict[tuple[int, int], tuple[object, int]]) -> 
     return rows
 
 
-# 3 of 5 neighbours, chosen by plain distance or reaching further ahead
+# 3 of 5 neighbours, chosen by plain distance, reaching further ahead, or lanes first too
 NEAREST_3 = replace(CONFIG, sampler=SamplerConfig(max_neighbors=3))
 AHEAD_3 = replace(CONFIG, sampler=SamplerConfig(max_neighbors=3, neighbor_ahead_scale=3.0))
+LANES_3 = replace(
+    CONFIG,
+    sampler=SamplerConfig(max_neighbors=3, neighbor_ahead_scale=3.0, neighbor_lateral_scale=2.0),
+)
 
 
-@pytest.mark.parametrize("config", [CONFIG, NEAREST_3, AHEAD_3], ids=["all", "nearest", "ahead"])
+@pytest.mark.parametrize(
+    "config", [CONFIG, NEAREST_3, AHEAD_3, LANES_3], ids=["all", "nearest", "ahead", "lanes"]
+)
 def test_inputs_equal_the_offline_sample_maker_bit_for_bit(config: SessionConfig) -> None:
     snaps = highway(n_vehicles=6)
     offline = offline_inputs(snaps, config=config)
