@@ -180,6 +180,23 @@ cv-screens-shipped: cv-aug-data cv-short-data cv-ahead-data
 			--run-folds 1,3 --out $(RUNS)/cv/$$r-vs-short.json || exit 1; \
 	done
 
+# Screens of the shipped recipe's neighbour table (cv-reach-data's), folds 1 and 3, each
+# paired with the shipped recipe's folds 1 and 3 (23-28 min a screen, the two folds side by
+# side; finished folds are not trained again).
+REACH_SCREENS := ahead3-k16 ahead5-k12 lanes2-ahead3-k12
+.PHONY: cv-screens-reach
+cv-screens-reach: cv-aug-data cv-ahead-data cv-reach-data
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	for s in $(REACH_SCREENS); do \
+		$(BIN)/citf cv --protocol configs/cv/protocol-$$s.json \
+			--recipe configs/cv/screen/i80-C-short-$$s.json \
+			--out $(RUNS)/cv/screen-i80-C-short-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare \
+			$(RUNS)/cv/screen-i80-C-short-$$s $(DEFAULT_RUN) --run-folds 1,3 \
+			--out $(RUNS)/cv/screen-$$s-vs-shipped.json || exit 1; \
+	done
+
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
 # only the current step, which no set drops, so its row is the same).
@@ -278,20 +295,29 @@ cv-short-data: cv-data
 # configs/cv/protocol-ahead3-k12.json) and 8 (a screen's, configs/cv/protocol-ahead3.json),
 # with the I-80 windows cut the same way; about 1.5 min a set.
 AHEAD_DATA := $(DATA)/cv-ahead3-k12
+# ahead_samples,FOLDER,K[,MORE OPTIONS]: the ahead scale 3 unless MORE OPTIONS set another.
 define ahead_samples
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(1)/us101 --stride 1 \
 		--split-by none --group-regex 'US101-(\d+)_' --mirror --smooth --thin 0.25 \
-		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) --no-progress
+		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) $(3) --no-progress
 	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(1)/lankershim \
 		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
-		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) --no-progress
+		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) $(3) --no-progress
 	$(BIN)/citf data samples $(DATA)/i80.parquet --out $(1)/i80 --stride 1 \
-		--split-by none --neighbor-ahead-scale 3 --max-neighbors $(2) --no-progress
+		--split-by none --neighbor-ahead-scale 3 --max-neighbors $(2) $(3) --no-progress
 endef
-.PHONY: cv-ahead-data
+.PHONY: cv-ahead-data cv-reach-data
 cv-ahead-data: cv-data
 	$(call ahead_samples,$(AHEAD_DATA),12)
 	$(call ahead_samples,$(DATA)/cv-ahead3,8)
+
+# Three more neighbour tables around the shipped one, for cv-screens-reach: 16 neighbours;
+# 12 with a vehicle ahead counted 5 times nearer; 12 with the part of a distance across
+# the target's heading counted twice (its own and next lanes first). About 1.5 min a set.
+cv-reach-data: cv-data
+	$(call ahead_samples,$(DATA)/cv-ahead3-k16,16)
+	$(call ahead_samples,$(DATA)/cv-ahead5-k12,12,--neighbor-ahead-scale 5)
+	$(call ahead_samples,$(DATA)/cv-lanes2-ahead3-k12,12,--neighbor-lateral-scale 2)
 
 cv-baselines: setup
 	mkdir -p $(RUNS)/cv
