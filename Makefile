@@ -181,7 +181,7 @@ cv-screens-shipped: cv-aug-data cv-short-data cv-ahead-data
 	done
 
 # Screens of the shipped recipe's neighbour table (cv-reach-data's), folds 1 and 3, each
-# paired with the shipped recipe's folds 1 and 3 (23-28 min a screen, the two folds side by
+# paired with the shipped recipe's folds 1 and 3 (28-29 min a screen, the two folds side by
 # side; finished folds are not trained again).
 REACH_SCREENS := ahead3-k16 ahead5-k12 lanes2-ahead3-k12
 .PHONY: cv-screens-reach
