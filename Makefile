@@ -295,29 +295,29 @@ cv-short-data: cv-data
 # configs/cv/protocol-ahead3-k12.json) and 8 (a screen's, configs/cv/protocol-ahead3.json),
 # with the I-80 windows cut the same way; about 1.5 min a set.
 AHEAD_DATA := $(DATA)/cv-ahead3-k12
-# ahead_samples,FOLDER,K[,MORE OPTIONS]: the ahead scale 3 unless MORE OPTIONS set another.
+# ahead_samples,FOLDER,K,AHEAD SCALE[,MORE OPTIONS]
 define ahead_samples
 	$(BIN)/citf data samples $(DATA)/us101.parquet --out $(1)/us101 --stride 1 \
 		--split-by none --group-regex 'US101-(\d+)_' --mirror --smooth --thin 0.25 \
-		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) $(3) --no-progress
+		--short-history 1.0 --neighbor-ahead-scale $(3) --max-neighbors $(2) $(4) --no-progress
 	$(BIN)/citf data samples $(DATA)/lankershim.parquet --out $(1)/lankershim \
 		--stride 1 --split-by none --group-regex 'Lanker-2_(\d+)_' --mirror --smooth --thin 0.25 \
-		--short-history 1.0 --neighbor-ahead-scale 3 --max-neighbors $(2) $(3) --no-progress
+		--short-history 1.0 --neighbor-ahead-scale $(3) --max-neighbors $(2) $(4) --no-progress
 	$(BIN)/citf data samples $(DATA)/i80.parquet --out $(1)/i80 --stride 1 \
-		--split-by none --neighbor-ahead-scale 3 --max-neighbors $(2) $(3) --no-progress
+		--split-by none --neighbor-ahead-scale $(3) --max-neighbors $(2) $(4) --no-progress
 endef
 .PHONY: cv-ahead-data cv-reach-data
 cv-ahead-data: cv-data
-	$(call ahead_samples,$(AHEAD_DATA),12)
-	$(call ahead_samples,$(DATA)/cv-ahead3,8)
+	$(call ahead_samples,$(AHEAD_DATA),12,3)
+	$(call ahead_samples,$(DATA)/cv-ahead3,8,3)
 
 # Three more neighbour tables around the shipped one, for cv-screens-reach: 16 neighbours;
 # 12 with a vehicle ahead counted 5 times nearer; 12 with the part of a distance across
 # the target's heading counted twice (its own and next lanes first). About 1.5 min a set.
 cv-reach-data: cv-data
-	$(call ahead_samples,$(DATA)/cv-ahead3-k16,16)
-	$(call ahead_samples,$(DATA)/cv-ahead5-k12,12,--neighbor-ahead-scale 5)
-	$(call ahead_samples,$(DATA)/cv-lanes2-ahead3-k12,12,--neighbor-lateral-scale 2)
+	$(call ahead_samples,$(DATA)/cv-ahead3-k16,16,3)
+	$(call ahead_samples,$(DATA)/cv-ahead5-k12,12,5)
+	$(call ahead_samples,$(DATA)/cv-lanes2-ahead3-k12,12,3,--neighbor-lateral-scale 2)
 
 cv-baselines: setup
 	mkdir -p $(RUNS)/cv
