@@ -7,6 +7,8 @@ recorded reference), with the protocol's paired bootstrap over recording groups:
 - ``most_probable``: the protocol's rule, so its numbers are the run's own;
 - ``true_maneuver``: the mode of the maneuver that happened, what these paths give with
   a perfect maneuver classifier;
+- ``true_lateral`` / ``true_longitudinal``: one half of the maneuver that happened, the
+  model's most probable mode within it (which half of the choice costs the error);
 - ``mixture_mean``: the probability-weighted mean of the modes, the point of least
   expected squared error under the model's own mixture (not one of its paths);
 - ``nearest``: the mode of least squared error over the observed future, a bound on
@@ -15,6 +17,7 @@ recorded reference), with the protocol's paired bootstrap over recording groups:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +25,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from citf_core.batch import Batch
+from citf_core.batch import LONGITUDINAL_MANEUVERS, Batch
 from citf_core.crossval.data import load_domain, subset
 from citf_core.crossval.fold import EVAL_BATCH, RESULT_FILE, fold_dir, per_recording, run_model
 from citf_core.crossval.protocol import Protocol
@@ -37,7 +40,14 @@ from citf_core.sampling.shards import SampleTensors
 from citf_core.scene import SceneBatch
 from citf_core.training.loss import nearest_mode, true_mode
 
-RULES = ("most_probable", "true_maneuver", "mixture_mean", "nearest")
+RULES = (
+    "most_probable",
+    "true_maneuver",
+    "true_lateral",
+    "true_longitudinal",
+    "mixture_mean",
+    "nearest",
+)
 
 
 def rule_modes(pred: Prediction, batch: Batch | SceneBatch) -> dict[str, Tensor]:
@@ -52,8 +62,29 @@ def rule_modes(pred: Prediction, batch: Batch | SceneBatch) -> dict[str, Tensor]
     return {
         "most_probable": one_hot(pred.mode_prob.argmax(dim=1)),
         "true_maneuver": one_hot(true_mode(pred, batch)[3]),
+        **_half_true(pred, batch, one_hot),
         "mixture_mean": pred.mode_prob,
         "nearest": one_hot(nearest_mode(pred, batch)),
+    }
+
+
+def _half_true(
+    pred: Prediction, batch: Batch | SceneBatch, one_hot: Callable[[Tensor], Tensor]
+) -> dict[str, Tensor]:
+    """The most probable mode within the true lateral (of 3 × 3 modes, a row) and within
+    the true longitudinal maneuver (a column); for a one-mode model its one mode."""
+    if pred.n_modes == 1:
+        zeros = torch.zeros_like(pred.mode_prob[:, 0], dtype=torch.long)
+        return {"true_lateral": one_hot(zeros), "true_longitudinal": one_hot(zeros)}
+    assert batch.lateral is not None and batch.longitudinal is not None
+    n_lon = len(LONGITUDINAL_MANEUVERS)
+    grid = pred.mode_prob.reshape(-1, pred.n_modes // n_lon, n_lon)  # (B, lateral, longitudinal)
+    rows = torch.arange(grid.shape[0])
+    lon_given_lat = grid[rows, batch.lateral].argmax(dim=1)
+    lat_given_lon = grid[rows, :, batch.longitudinal].argmax(dim=1)
+    return {
+        "true_lateral": one_hot(batch.lateral * n_lon + lon_given_lat),
+        "true_longitudinal": one_hot(lat_given_lon * n_lon + batch.longitudinal),
     }
 
 

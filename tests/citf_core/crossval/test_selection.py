@@ -19,12 +19,15 @@ from tests.citf_core.training.conftest import TINY_CITF
 def _prediction() -> tuple[Prediction, SimpleNamespace]:
     """Two targets, 9 modes at constant offsets 0..8 m along y, 3 future steps; target 0's
     future is at y = 2 (mode 2), target 1's at y = 7.4 (mode 7); the most probable modes
-    are 4 and 0, the maneuvers that happened modes 5 and 7."""
+    are 4 and 0, the maneuvers that happened modes 5 and 7; within the true lateral
+    maneuver (rows 3-5 and 6-8) the most probable are 4 and 6, within the true
+    longitudinal (columns 2, 5, 8 and 1, 4, 7) 8 and 1."""
     offsets = torch.arange(9.0)
     mu = torch.zeros(2, 9, 3, 2)
     mu[..., 1] = offsets[None, :, None]
     prob = torch.full((2, 9), 0.05)
     prob[0, 4], prob[1, 0] = 0.6, 0.6
+    prob[0, 8], prob[1, 6], prob[1, 1] = 0.1, 0.1, 0.09
     future = torch.zeros(2, 3, 2)
     future[0, :, 1], future[1, :, 1] = 2.0, 7.4
     batch = SimpleNamespace(
@@ -49,6 +52,8 @@ def test_each_rule_picks_its_mode() -> None:
     assert picked["most_probable"] == [4, 0]
     assert picked["true_maneuver"] == [5, 7]  # 3 * lateral + longitudinal
     assert picked["nearest"] == [2, 7]
+    assert picked["true_lateral"] == [4, 6]
+    assert picked["true_longitudinal"] == [8, 1]
     mean = as_one_mode(pred, weights["mixture_mean"]).mu_m[:, 0, 0, 1]
     want = (pred.mode_prob * torch.arange(9.0)).sum(dim=1)
     torch.testing.assert_close(mean, want)
