@@ -3,6 +3,7 @@
     .venv/bin/python bench/runtimes.py [--model models/citf-default]
                                        [--samples data/cv/us101] [--scenes 1 4 16]
                                        [--repeats 40] [--profile]
+                                       [--aoti CHECKPOINT]
 
 On S real frames of 30-40 vehicles (every target of each frame), in rounds of a block
 of calls of each form (the first calls of a block untimed, so that one form's spinning
@@ -15,7 +16,8 @@ one frame on two threads). Frames side by side
 are separate scenes, as the service's micro-batch of sessions. Prints the median ms of
 each. The model must have been exported
 with ``--onnx``. ``--profile`` also prints ONNX Runtime's time by operator type for one
-frame on two threads.
+frame on two threads. ``--aoti`` adds the checkpoint's model compiled ahead of time by
+AOTInductor (``torch.export`` then ``aoti_compile_and_package``, 2 min), on one thread.
 """
 
 from __future__ import annotations
@@ -24,10 +26,12 @@ import argparse
 import functools
 import statistics
 import sys
+import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -37,6 +41,7 @@ from scene import dense_frames  # the bench folder is not a package
 from citf_core.model import load_exported
 from citf_core.model.inputs import predict
 from citf_core.model.onnx_program import ONNX_FILE, OnnxModel, session_options
+from citf_core.model.prediction import PredictionTensors
 from citf_core.runtime import flush_subnormals
 from citf_core.sampling.shards import SampleTensors, load_all_splits
 from citf_core.scene import SceneBatch, concat_scenes
@@ -53,6 +58,32 @@ def onnx_form(model_dir: Path, threads: int, spin: bool, history_steps: int) -> 
     return OnnxModel(session, history_steps)
 
 
+class AotiForm(torch.nn.Module):
+    """A checkpoint's scene model compiled by AOTInductor, called as the other forms."""
+
+    input_form = "scene"
+
+    def __init__(self, checkpoint: Path, neighbors: int, out: Path) -> None:
+        import warnings
+
+        from citf_core.model.checkpoint import load_checkpoint
+        from citf_core.model.program import Traced, example_inputs
+
+        super().__init__()
+        model = load_checkpoint(checkpoint).model
+        history: Any = model.history_steps
+        self.history_steps = int(history)
+        inputs, dims = example_inputs(model, self.history_steps, neighbors)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the LSTMs' flat weights, as export_program
+            program = torch.export.export(Traced(model), inputs, dynamic_shapes=(dims,))
+        package = torch._inductor.aoti_compile_and_package(program, package_path=str(out))
+        self.runner = torch._inductor.aoti_load_package(package)
+
+    def forward(self, *inputs: torch.Tensor) -> PredictionTensors:
+        return PredictionTensors(*self.runner(*inputs))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", type=Path, default=Path("models/citf-default"))
@@ -60,6 +91,7 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, nargs="+", default=[1, 4, 16])
     parser.add_argument("--repeats", type=int, default=40)
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--aoti", type=Path, metavar="CHECKPOINT")
     args = parser.parse_args()
     torch.set_num_threads(1)  # the service's CITF_TORCH_THREADS
     flush_subnormals()
@@ -77,6 +109,10 @@ def main() -> None:
         .split_rows(2)
         .module,
     }
+    if args.aoti is not None:
+        k = int(samples.tensors["agent_mask"].shape[1]) - 1
+        package = Path(tempfile.mkdtemp()) / "model.pt2"
+        forms["AOTInductor, 1 thread"] = AotiForm(args.aoti, k, package)
     print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
     print_times(forms, samples, frames, args.scenes, args.repeats)
     if args.profile:
@@ -125,7 +161,6 @@ def _profile(model_dir: Path, batch: SceneBatch, history_steps: int, runs: int =
     calls per forward, by operator type."""
     import json
     import os
-    import tempfile
 
     import onnxruntime
 
