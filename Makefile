@@ -37,11 +37,12 @@ bench: setup
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
 
-# The shipped default model (about 2 h after make cv-ahead-data on the 2-core CPU machine:
+# The shipped default model (about 2 h after make cv-lanes-data on the 2-core CPU machine:
 # the five folds, two at a time, whose held-out metrics the manifest records, then the
 # final run): the recipe that the cross-validation chose
-# (configs/cv/screen/i80-C-short-ahead3-k12.json: the scene-centric CITF reading absolute
-# pair features, the paper's Model C, with 12 neighbours chosen reaching down the road, on
+# (configs/cv/screen/i80-C-short-lanes2-ahead3-k12.json: the scene-centric CITF reading
+# absolute pair features, the paper's Model C, with 12 neighbours chosen reaching down the
+# road and its own and next lanes first, on
 # both domains' real scenes with their mirrored, smoothed and thinned copies, the windows
 # of their young tracks (seen 1-3 s) and the I-80 car-following windows, 8 epochs;
 # docs/default-model.md, docs/results.md), trained on every fold, its last checkpoint
@@ -50,9 +51,14 @@ clean:
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/screen/i80-C-short-ahead3-k12.json
-DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short-ahead3-k12
-# Its windows: the protocol's scored windows, with 12 neighbours reaching down the road.
+DEFAULT_RECIPE := configs/cv/screen/i80-C-short-lanes2-ahead3-k12.json
+DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short-lanes2-ahead3-k12
+# Its windows: the protocol's scored windows, with 12 neighbours reaching down the road,
+# the part of a distance across the target's heading counted twice.
+LANES_PROTOCOL := configs/cv/protocol-lanes2-ahead3-k12.json
+# The same with all of a distance counted alike, shipped before.
+AHEAD_RECIPE := configs/cv/screen/i80-C-short-ahead3-k12.json
+AHEAD_RUN := $(RUNS)/cv/screen-i80-C-short-ahead3-k12
 AHEAD_PROTOCOL := configs/cv/protocol-ahead3-k12.json
 # The same with the 8 nearest neighbours, shipped before.
 SHORT_RECIPE := configs/cv/screen/i80-C-short.json
@@ -72,14 +78,14 @@ PAPER_F_RECIPE := configs/cv/citf-scene-real-aug-8ep.json
 PAPER_F_RUN := $(RUNS)/cv/citf-scene-real-aug-8ep
 
 .PHONY: default-model train-default us101-split-data
-default-model: cv-ahead-data
+default-model: cv-lanes-data
 	$(MAKE) train-default
 
-# The training part of default-model alone, on data that cv-ahead-data made.
+# The training part of default-model alone, on data that cv-lanes-data made.
 train-default: setup
-	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --jobs 2
-	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
 		--out $(DEFAULT_RUN) --final --threads 2
 	$(BIN)/citf export $(DEFAULT_RUN)/final/stage-0/last.pt --out models/citf-default --force \
 		--onnx --cv-report $(DEFAULT_RUN)/cv.json
@@ -173,27 +179,27 @@ cv-screens-shipped: cv-aug-data cv-short-data cv-ahead-data
 	$(BIN)/citf cv --protocol configs/cv/protocol-ahead3.json \
 		--recipe configs/cv/screen/i80-C-short-ahead3.json \
 		--out $(RUNS)/cv/screen-i80-C-short-ahead3 --run-folds 1,3 --jobs 2
-	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
-		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(AHEAD_RECIPE) \
+		--out $(AHEAD_RUN) --run-folds 1,3 --jobs 2
 	for r in screen-i80-C-short-ahead3 screen-i80-C-short-ahead3-k12; do \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(RUNS)/cv/$$r $(SHORT_RUN) \
 			--run-folds 1,3 --out $(RUNS)/cv/$$r-vs-short.json || exit 1; \
 	done
 
-# Screens of the shipped recipe's neighbour table (cv-reach-data's), folds 1 and 3, each
-# paired with the shipped recipe's folds 1 and 3 (28-29 min a screen, the two folds side by
-# side; finished folds are not trained again).
+# Screens of the neighbour table shipped before (cv-reach-data's), folds 1 and 3, each
+# paired with that recipe's folds 1 and 3 (28-29 min a screen, the two folds side by side;
+# finished folds are not trained again). The third, lanes first, is the shipped recipe.
 REACH_SCREENS := ahead3-k16 ahead5-k12 lanes2-ahead3-k12
 .PHONY: cv-screens-reach
 cv-screens-reach: cv-aug-data cv-ahead-data cv-reach-data
-	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
-		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(AHEAD_RECIPE) \
+		--out $(AHEAD_RUN) --run-folds 1,3 --jobs 2
 	for s in $(REACH_SCREENS); do \
 		$(BIN)/citf cv --protocol configs/cv/protocol-$$s.json \
 			--recipe configs/cv/screen/i80-C-short-$$s.json \
 			--out $(RUNS)/cv/screen-i80-C-short-$$s --run-folds 1,3 --jobs 2 || exit 1; \
 		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare \
-			$(RUNS)/cv/screen-i80-C-short-$$s $(DEFAULT_RUN) --run-folds 1,3 \
+			$(RUNS)/cv/screen-i80-C-short-$$s $(AHEAD_RUN) --run-folds 1,3 \
 			--out $(RUNS)/cv/screen-$$s-vs-shipped.json || exit 1; \
 	done
 
@@ -213,9 +219,11 @@ cv-missing: setup
 # cv-baselines cv-scene, and configs/cv/citf-scene-*.json) are quoted there as they were
 # measured; their runs are not needed to build the page.
 .PHONY: results
-results: cv-data cv-aug-data cv-short-data cv-ahead-data
+results: cv-data cv-aug-data cv-short-data cv-ahead-data cv-lanes-data
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
 	$(MAKE) train-default
+	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(AHEAD_RECIPE) --out $(AHEAD_RUN) \
+		--jobs 2
 	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(SHORT_RECIPE) --out $(SHORT_RUN) \
 		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) --out $(I80_C_RUN) \
@@ -306,18 +314,23 @@ define ahead_samples
 	$(BIN)/citf data samples $(DATA)/i80.parquet --out $(1)/i80 --stride 1 \
 		--split-by none --neighbor-ahead-scale $(3) --max-neighbors $(2) $(4) --no-progress
 endef
-.PHONY: cv-ahead-data cv-reach-data
+.PHONY: cv-ahead-data cv-lanes-data cv-reach-data
 cv-ahead-data: cv-data
 	$(call ahead_samples,$(AHEAD_DATA),12,3)
 	$(call ahead_samples,$(DATA)/cv-ahead3,8,3)
 
-# Three more neighbour tables around the shipped one, for cv-screens-reach: 16 neighbours;
-# 12 with a vehicle ahead counted 5 times nearer; 12 with the part of a distance across
-# the target's heading counted twice (its own and next lanes first). About 1.5 min a set.
-cv-reach-data: cv-data
+# The shipped recipe's table: 12, ahead counted 3 times nearer, the part of a distance
+# across the target's heading counted twice (its own and next lanes first); 1.5 min.
+LANES_DATA := $(DATA)/cv-lanes2-ahead3-k12
+cv-lanes-data: cv-data
+	$(call ahead_samples,$(LANES_DATA),12,3,--neighbor-lateral-scale 2)
+
+# The tables screened around the one shipped before it (cv-ahead-data's 12), for
+# cv-screens-reach: 16 neighbours; 12 with a vehicle ahead counted 5 times nearer; and
+# lanes first. About 1.5 min a set.
+cv-reach-data: cv-lanes-data
 	$(call ahead_samples,$(DATA)/cv-ahead3-k16,16,3)
 	$(call ahead_samples,$(DATA)/cv-ahead5-k12,12,5)
-	$(call ahead_samples,$(DATA)/cv-lanes2-ahead3-k12,12,3,--neighbor-lateral-scale 2)
 
 cv-baselines: setup
 	mkdir -p $(RUNS)/cv
