@@ -203,6 +203,23 @@ cv-screens-reach: cv-aug-data cv-ahead-data cv-reach-data
 			--out $(RUNS)/cv/screen-$$s-vs-shipped.json || exit 1; \
 	done
 
+# Screens of the shipped recipe, folds 1 and 3, each paired with its folds 1 and 3: the
+# maneuver heads reading the neighbours, and 6 epochs with the last checkpoint (28-37 min
+# a fold on one thread; finished folds are not trained again).
+LANES_SCREENS := mn 6ep-last
+.PHONY: cv-screens-lanes
+cv-screens-lanes: cv-aug-data cv-lanes-data
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
+		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+	for s in $(LANES_SCREENS); do \
+		$(BIN)/citf cv --protocol $(LANES_PROTOCOL) \
+			--recipe configs/cv/screen/i80-C-short-lanes2-ahead3-k12-$$s.json \
+			--out $(DEFAULT_RUN)-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN)-$$s \
+			$(DEFAULT_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-lanes2-$$s-vs-lanes2.json \
+			|| exit 1; \
+	done
+
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
 # only the current step, which no set drops, so its row is the same).
