@@ -63,21 +63,18 @@ class AotiForm(torch.nn.Module):
 
     input_form = "scene"
 
-    def __init__(self, checkpoint: Path, neighbors: int, out: Path) -> None:
-        import warnings
-
+    def __init__(self, checkpoint: Path, neighbors: int, out_dir: Path) -> None:
         from citf_core.model.checkpoint import load_checkpoint
-        from citf_core.model.program import Traced, example_inputs
+        from citf_core.model.program import export_program
 
         super().__init__()
         model = load_checkpoint(checkpoint).model
         history: Any = model.history_steps
         self.history_steps = int(history)
-        inputs, dims = example_inputs(model, self.history_steps, neighbors)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the LSTMs' flat weights, as export_program
-            program = torch.export.export(Traced(model), inputs, dynamic_shapes=(dims,))
-        package = torch._inductor.aoti_compile_and_package(program, package_path=str(out))
+        program = torch.export.load(str(export_program(model, out_dir, neighbors)))
+        package = torch._inductor.aoti_compile_and_package(
+            program, package_path=str(out_dir / "model-aoti.pt2")
+        )
         self.runner = torch._inductor.aoti_load_package(package)
 
     def forward(self, *inputs: torch.Tensor) -> PredictionTensors:
@@ -111,8 +108,7 @@ def main() -> None:
     }
     if args.aoti is not None:
         k = int(samples.tensors["agent_mask"].shape[1]) - 1
-        package = Path(tempfile.mkdtemp()) / "model.pt2"
-        forms["AOTInductor, 1 thread"] = AotiForm(args.aoti, k, package)
+        forms["AOTInductor, 1 thread"] = AotiForm(args.aoti, k, Path(tempfile.mkdtemp()))
     print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
     print_times(forms, samples, frames, args.scenes, args.repeats)
     if args.profile:
