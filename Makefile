@@ -40,22 +40,25 @@ clean:
 # The shipped default model (about 2 h after make cv-lanes-data on the 2-core CPU machine:
 # the five folds, two at a time, whose held-out metrics the manifest records, then the
 # final run): the recipe that the cross-validation chose
-# (configs/cv/screen/i80-C-short-lanes2-ahead3-k12.json: the scene-centric CITF reading
-# absolute pair features, the paper's Model C, with 12 neighbours chosen reaching down the
-# road and its own and next lanes first, on
-# both domains' real scenes with their mirrored, smoothed and thinned copies, the windows
-# of their young tracks (seen 1-3 s) and the I-80 car-following windows, 8 epochs;
+# (configs/cv/screen/i80-C-short-lanes2-ahead3-k12-6ep-last.json: the scene-centric CITF
+# reading absolute pair features, the paper's Model C, with 12 neighbours chosen reaching
+# down the road and its own and next lanes first, on both domains' real scenes with their
+# mirrored, smoothed and thinned copies, the windows of their young tracks (seen 1-3 s)
+# and the I-80 car-following windows, 6 epochs, the last checkpoint;
 # docs/default-model.md, docs/results.md), trained on every fold, its last checkpoint
 # exported (TorchScript and ONNX) with the recipe's held-out metrics (the final run has no
 # held-out data of its own). Finished folds are not trained again.
 DATA := data
 RUNS := runs
 US101 := ../shared/data/ngsim-us101-commonroad
-DEFAULT_RECIPE := configs/cv/screen/i80-C-short-lanes2-ahead3-k12.json
-DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short-lanes2-ahead3-k12
+DEFAULT_RECIPE := configs/cv/screen/i80-C-short-lanes2-ahead3-k12-6ep-last.json
+DEFAULT_RUN := $(RUNS)/cv/screen-i80-C-short-lanes2-ahead3-k12-6ep-last
 # Its windows: the protocol's scored windows, with 12 neighbours reaching down the road,
 # the part of a distance across the target's heading counted twice.
 LANES_PROTOCOL := configs/cv/protocol-lanes2-ahead3-k12.json
+# The same with 8 epochs and the best checkpoint on an inner fold, shipped before.
+LANES8_RECIPE := configs/cv/screen/i80-C-short-lanes2-ahead3-k12.json
+LANES8_RUN := $(RUNS)/cv/screen-i80-C-short-lanes2-ahead3-k12
 # The same with all of a distance counted alike, shipped before.
 AHEAD_RECIPE := configs/cv/screen/i80-C-short-ahead3-k12.json
 AHEAD_RUN := $(RUNS)/cv/screen-i80-C-short-ahead3-k12
@@ -188,7 +191,7 @@ cv-screens-shipped: cv-aug-data cv-short-data cv-ahead-data
 
 # Screens of the neighbour table shipped before (cv-reach-data's), folds 1 and 3, each
 # paired with that recipe's folds 1 and 3 (28-29 min a screen, the two folds side by side;
-# finished folds are not trained again). The third, lanes first, is the shipped recipe.
+# finished folds are not trained again). The third, lanes first, is the shipped table.
 REACH_SCREENS := ahead3-k16 ahead5-k12 lanes2-ahead3-k12
 .PHONY: cv-screens-reach
 cv-screens-reach: cv-aug-data cv-ahead-data cv-reach-data
@@ -203,22 +206,31 @@ cv-screens-reach: cv-aug-data cv-ahead-data cv-reach-data
 			--out $(RUNS)/cv/screen-$$s-vs-shipped.json || exit 1; \
 	done
 
-# Screens of the shipped recipe, folds 1 and 3, each paired with its folds 1 and 3: the
-# maneuver heads reading the neighbours, and 6 epochs with the last checkpoint (28-37 min
-# a fold on one thread; finished folds are not trained again).
+# Screens of lanes first (8 epochs, shipped before), folds 1 and 3, each paired with its
+# folds 1 and 3: the maneuver heads reading the neighbours, and 6 epochs with the last
+# checkpoint, the shipped recipe (28-37 min a fold on one thread; finished folds are not
+# trained again). Then the LSTM with the shipped schedule beside the LSTM of 8 epochs
+# (50-60 min a fold).
 LANES_SCREENS := mn 6ep-last
 .PHONY: cv-screens-lanes
-cv-screens-lanes: cv-aug-data cv-lanes-data
-	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) \
-		--out $(DEFAULT_RUN) --run-folds 1,3 --jobs 2
+cv-screens-lanes: cv-aug-data cv-short-data cv-lanes-data
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(LANES8_RECIPE) \
+		--out $(LANES8_RUN) --run-folds 1,3 --jobs 2
 	for s in $(LANES_SCREENS); do \
 		$(BIN)/citf cv --protocol $(LANES_PROTOCOL) \
 			--recipe configs/cv/screen/i80-C-short-lanes2-ahead3-k12-$$s.json \
-			--out $(DEFAULT_RUN)-$$s --run-folds 1,3 --jobs 2 || exit 1; \
-		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN)-$$s \
-			$(DEFAULT_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-lanes2-$$s-vs-lanes2.json \
+			--out $(LANES8_RUN)-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(LANES8_RUN)-$$s \
+			$(LANES8_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-lanes2-$$s-vs-lanes2.json \
 			|| exit 1; \
 	done
+	for s in lstm-i80-short lstm-i80-short-6ep-last; do \
+		$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe configs/cv/screen/$$s.json \
+			--out $(RUNS)/cv/screen-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+	done
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare \
+		$(RUNS)/cv/screen-lstm-i80-short-6ep-last $(RUNS)/cv/screen-lstm-i80-short \
+		--run-folds 1,3 --out $(RUNS)/cv/screen-lstm-6ep-last-vs-lstm.json
 
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
@@ -239,8 +251,12 @@ cv-missing: setup
 results: cv-data cv-aug-data cv-short-data cv-ahead-data cv-lanes-data
 	for m in cv ca idm; do $(CV) --recipe $$m --out $(RUNS)/cv/$$m || exit 1; done
 	$(MAKE) train-default
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(LANES8_RECIPE) --out $(LANES8_RUN) \
+		--jobs 2
 	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(AHEAD_RECIPE) --out $(AHEAD_RUN) \
 		--jobs 2
+	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe configs/cv/screen/lstm-i80-short.json \
+		--out $(RUNS)/cv/screen-lstm-i80-short --jobs 2
 	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(SHORT_RECIPE) --out $(SHORT_RUN) \
 		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) --out $(I80_C_RUN) \
