@@ -210,7 +210,7 @@ cv-screens-reach: cv-aug-data cv-ahead-data cv-reach-data
 # folds 1 and 3: the maneuver heads reading the neighbours, and 6 epochs with the last
 # checkpoint, the shipped recipe (28-37 min a fold on one thread; finished folds are not
 # trained again). Then the LSTM with the shipped schedule beside the LSTM of 8 epochs
-# (50-60 min a fold).
+# (36 min a fold on one thread, two side by side).
 LANES_SCREENS := mn 6ep-last
 .PHONY: cv-screens-lanes
 cv-screens-lanes: cv-aug-data cv-short-data cv-lanes-data
