@@ -160,10 +160,15 @@ def gaussian_params(raw: Tensor, mu_scale_m: float = 1.0) -> tuple[Tensor, Tenso
     sigma = softplus + 1e-3 m rather than exp: exp of an untrained head overflows the NLL.
     """
     mu = raw[..., 0:2] * mu_scale_m
-    # softplus on a strided slice takes a slow element-wise path on CPU: copy first
-    sigma = nn.functional.softplus(raw[..., 2:4].contiguous()) + 1e-3
+    sigma = softplus(raw[..., 2:4]) + 1e-3
     rho = torch.tanh(raw[..., 4]) * (1.0 - 1e-4)
     return mu, sigma, rho
+
+
+def softplus(x: Tensor) -> Tensor:
+    """log(1 + exp(x)) as max(x, 0) + log1p(exp(-|x|)): the same function, in element-wise
+    operators that ONNX Runtime vectorises (its Softplus kernel is ~10x slower a value)."""
+    return torch.relu(x) + torch.log1p(torch.exp(-torch.abs(x)))
 
 
 def uniform_maneuvers(batch: int, like: Tensor) -> tuple[Tensor, Tensor]:

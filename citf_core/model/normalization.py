@@ -176,7 +176,11 @@ class InputNormalizer(nn.Module):
 
     def pair(self, p: Tensor, relative: bool) -> Tensor:
         """(..., 6) raw pair kinematics P_ij (relative, or absolute for Model C) -> scaled."""
-        return p / (self.priority_scale[6:12] if relative else self.priority_scale[12:])
+        return p / self.pair_scale(relative)
+
+    def pair_scale(self, relative: bool) -> Tensor:
+        """(6,) what ``pair`` divides P_ij by."""
+        return self.priority_scale[6:12] if relative else self.priority_scale[12:]
 
     def stats(self) -> Normalization:
         """The statistics as the typed dataclass (for manifests and checkpoints)."""

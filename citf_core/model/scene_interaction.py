@@ -10,6 +10,11 @@ O_j + E_v r_ij, r_ij the pair's kinematics seen from i (eq. 29's P_ij: relative
 position, velocity and acceleration in i's frame, scaled). The first Linear of each input
 MLP acts on that sum, so it is applied to the V vehicle tokens once and its pair and
 target terms are added before the ReLU: the same function as projecting every pair token.
+
+The pair tokens are laid out step-major, (H, B * S, .), and each head's W_i is applied on
+its own, so that U_i and F_i compress every slot of every target in one product per head
+and no transpose of the pair tokens is needed; the next Linear's bias rides as a last
+channel of 1, masked with its step (docs/performance.md, Model, has the A/B).
 """
 
 from __future__ import annotations
@@ -22,14 +27,13 @@ from torch.nn import functional
 
 from citf_core.batch import N_KINEMATICS
 from citf_core.model.config import CITFConfig
-from citf_core.model.layers import RowLinear, key_bias, mlp
-from citf_core.model.leanformer import compress_time
+from citf_core.model.layers import RowLinear, key_bias, linear_rows, mlp
 
 
 class SceneLeanformer(nn.Module):
-    """vehicle tokens (V, H, d), slot rows (B, S), slot_ok (B, S), pair features
-    (B, S, H, 6), slot step validity (B, S, H), the targets' L_q and L_k (B, H, d) or None
-    -> O_bar (B, H, d)."""
+    """vehicle tokens (V, H, d), slot rows (B, S), slot_ok (B, S), raw pair features
+    (B, S, H, 6) (zero where undefined) and their scale (6), slot step validity (B, S, H),
+    the targets' L_q and L_k (B, H, d) or None -> O_bar (B, H, d)."""
 
     def __init__(self, config: CITFConfig) -> None:
         super().__init__()
@@ -58,35 +62,103 @@ class SceneLeanformer(nn.Module):
         rows: Tensor,
         slot_ok: Tensor,
         pair: Tensor,
+        pair_scale: Tensor,
         slot_valid: Tensor,
         l_q: Tensor | None,
         l_k: Tensor | None,
     ) -> Tensor:
-        b, _, h = slot_valid.shape
+        b, s, h = slot_valid.shape
         d = tokens.shape[-1]
-        target = tokens[rows[:, 0]]  # (B, H, d)
+        targets = rows[:, 0]
+        target = tokens[targets]  # (B, H, d)
         q = self.w_q(self.pre_q(target if l_q is None else target + l_q))
-        step = slot_valid[..., None].to(tokens.dtype)  # unobserved steps must not enter U, F
-        k_pre = self.key_in(tokens)[rows] + _pair_term(pair, self.pair_k.weight, self.key_in.weight)
-        if l_k is not None:
-            k_pre = k_pre + functional.linear(l_k, self.key_in.weight)[:, None]
-        keys = compress_time(self.w_k(torch.relu(k_pre)) * step, self.u, self.heads, self.head_dim)
-        v_pre = self.value_in(tokens)[rows] + _pair_term(
-            pair, self.pair_v.weight, self.value_in.weight
-        )
-        v_all = self.w_v(torch.relu(v_pre))  # (B, S, H, d); the target's row is reused below
-        values = compress_time(v_all * step, self.f, self.heads, self.head_dim)
-        q_heads = q.reshape(b, h, self.heads, self.head_dim).transpose(1, 2)
+        # unobserved steps must not enter U, F: a 7th pair channel, 1 there, pushes the
+        # ReLU's input of every channel far below 0
+        unobserved = (~slot_valid)[..., None].to(tokens.dtype)
+        pair_steps = torch.cat([pair, unobserved], dim=-1).reshape(b * s, h, -1).transpose(0, 1)
+        flat = rows.reshape(-1)
+        l_k_term = None if l_k is None else functional.linear(l_k, self.key_in.weight)
+        k_weight, k_bias = _extended(self.key_in.weight, self.key_in.bias)
+        v_weight, v_bias = _extended(self.value_in.weight, self.value_in.bias)
+        k_pair = _pair_weight(k_weight, self.pair_k.weight, pair_scale)
+        v_pair = _pair_weight(v_weight, self.pair_v.weight, pair_scale)
+        k_vehicle = linear_rows(tokens, k_weight, k_bias)  # (V, H, d + 1)
+        v_vehicle = linear_rows(tokens, v_weight, v_bias)
+        k_in = _step_major(k_vehicle, flat, pair_steps, k_pair, l_k_term, s)
+        v_in = _step_major(v_vehicle, flat, pair_steps, v_pair, None, s)
+        w_k = _with_bias(self.w_k.weight, self.w_k.bias)
+        w_v = _with_bias(self.w_v.weight, self.w_v.bias)
+        keys = self._compressed(k_in, w_k, self.u, b)
+        values = self._compressed(v_in, w_v, self.f, b)
+        # the target's own value row (slot 0), unmasked: the skip path reads every step
+        v_own = v_vehicle[targets] + torch.matmul(pair[:, 0], v_pair[:, :-1].t())
+        v_target = functional.linear(torch.relu(v_own), w_v)
+        q_heads = q.reshape(b, h, self.heads, self.head_dim).permute(2, 0, 1, 3)
         k_len = self.u.shape[1]
-        key_ok = slot_ok[:, :, None].expand(-1, -1, k_len).reshape(b, 1, 1, -1)
-        mixed = functional.scaled_dot_product_attention(
+        key_ok = slot_ok[:, None, :].expand(-1, k_len, -1).reshape(1, b, 1, -1)
+        mixed = functional.scaled_dot_product_attention(  # (heads, B, H, head_dim)
             q_heads, keys, values, attn_mask=key_bias(key_ok, q)
         )
-        heads_sum = self.out(mixed.transpose(1, 2).reshape(b, h, d))
-        return heads_sum + torch.cat([self.skip_q(q), self.skip_v(v_all[:, 0])], dim=-1)
+        heads_sum = self.out(mixed.permute(1, 2, 0, 3).reshape(b, h, d))
+        return heads_sum + torch.cat([self.skip_q(q), self.skip_v(v_target)], dim=-1)
+
+    def _compressed(self, x: Tensor, linear: Tensor, proj: Tensor, b: int) -> Tensor:
+        """x (H, N, d + 1) masked step-major MLP inputs, their last channel the mask, and
+        [W | b] (d, d + 1) -> (heads, B, k * S, head_dim): per head i, U_i (or F_i) along
+        time of each slot's W_i x + b_i, keys ordered (k, S) within a target (attention
+        does not depend on their order)."""
+        h, width = x.shape[0], x.shape[2]
+        k_len = proj.shape[1]
+        # along time first (one product for every head, slot and channel), then W_i: the
+        # products commute, and W_i then acts on k rather than H rows of each slot
+        low = torch.matmul(proj.reshape(-1, h), x.reshape(h, -1))  # (heads * k, N * (d + 1))
+        weight = linear.reshape(self.heads, self.head_dim, width).transpose(1, 2)
+        per_head = torch.matmul(low.reshape(self.heads, -1, width), weight)  # (heads, k N, hd)
+        per_head = per_head.reshape(self.heads, k_len, b, -1).transpose(1, 2)
+        return per_head.reshape(self.heads, b, -1, self.head_dim)
 
 
-def _pair_term(pair: Tensor, embed: Tensor, linear: Tensor) -> Tensor:
-    """W E r_ij: pair (B, S, H, 6), E (d, 6), W (d, d) -> (B, S, H, d) as one (6 -> d)
-    product (weights, not modules: TorchScript types a module argument by its first use)."""
-    return torch.matmul(pair, torch.matmul(linear, embed).t())
+def _extended(weight: Tensor, bias: Tensor) -> tuple[Tensor, Tensor]:
+    """The MLP's first Linear W (d, d), b (d) with one more output channel, constant 1:
+    (d + 1, d), (d + 1). After the ReLU and the mask it carries the next Linear's bias."""
+    d = weight.shape[1]
+    zero = torch.zeros(1, d, dtype=weight.dtype)
+    return torch.cat([weight, zero]), torch.cat([bias, torch.ones(1, dtype=bias.dtype)])
+
+
+def _pair_weight(weight: Tensor, embed: Tensor, scale: Tensor) -> Tensor:
+    """W E r_ij for raw pair features and the mask channel: W (d + 1, d), E (d, 6) and the
+    pair's scale (6) -> (d + 1, 7), the product on r_ij / scale, then -1e9 per channel."""
+    on_pair = torch.matmul(weight, embed) / scale  # (d + 1, 6): E acts on r_ij / scale
+    # what the mask channel adds before the ReLU: far below any input
+    mask = torch.full((weight.shape[0], 1), -1e9, dtype=weight.dtype)
+    return torch.cat([on_pair, mask], dim=1)
+
+
+def _with_bias(weight: Tensor, bias: Tensor) -> Tensor:
+    """[W | b] (C_out, C_in + 1): the Linear on inputs whose last channel is 1."""
+    return torch.cat([weight, bias[:, None]], dim=1)
+
+
+def _step_major(
+    per_vehicle: Tensor,
+    flat_rows: Tensor,
+    pair_steps: Tensor,
+    pair_weight: Tensor,
+    target_term: Tensor | None,
+    slots: int,
+) -> Tensor:
+    """ReLU(W O_j + b + W E r_ij [+ W L_k,i]) of every slot at every step, step-major
+    (H, N, d + 1), zero where the slot is unobserved, its last channel 1 elsewhere:
+    per_vehicle (V, H, d + 1) = W O_j + b, flat_rows (N,), pair_steps (H, N, 7), the pair
+    weight (d + 1, 7), target_term (B, H, d) or None. W acts on the V vehicle tokens once,
+    its pair and target terms are added before the ReLU."""
+    h, n, width = pair_steps.shape[0], pair_steps.shape[1], per_vehicle.shape[-1]
+    gathered = torch.index_select(per_vehicle.transpose(0, 1), 1, flat_rows)  # (H, N, d + 1)
+    pre = torch.addmm(
+        gathered.reshape(-1, width), pair_steps.reshape(-1, pair_steps.shape[-1]), pair_weight.t()
+    )
+    if target_term is not None:
+        extra = functional.pad(target_term, (0, 1)).transpose(0, 1)[:, :, None]
+        pre = (pre.reshape(h, -1, slots, width) + extra).reshape(-1, width)
+    return torch.relu(pre).reshape(h, n, width)

@@ -69,4 +69,5 @@ def test_scenes_of_several_sessions_share_a_forward_and_get_their_own_rows(
         worker.stop()
     assert sizes == [sum(s.size for s in scenes)]  # one forward for the three scenes
     for a, b in zip(alone, together, strict=True):
-        np.testing.assert_allclose(a, b, atol=1e-5, rtol=0)
+        # products of another width may round their last bit differently: 1e-6 relative
+        np.testing.assert_allclose(a, b, atol=1e-5, rtol=1e-6)

@@ -63,5 +63,6 @@ def test_scene_split_equals_one_forward(targets: int, parts: int) -> None:
     batch = build_scene(highway(), rows, SamplerConfig()).to_batch()
     with torch.no_grad():
         whole, chunks = predict(model, batch), predict(split, batch)
-    torch.testing.assert_close(whole.mu_m, chunks.mu_m, atol=1e-5, rtol=0)
+    # products of another width may round their last bit differently: 1e-6 relative
+    torch.testing.assert_close(whole.mu_m, chunks.mu_m, atol=1e-5, rtol=1e-6)
     torch.testing.assert_close(whole.mode_prob, chunks.mode_prob, atol=1e-6, rtol=0)

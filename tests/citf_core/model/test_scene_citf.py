@@ -99,7 +99,8 @@ def test_scenes_side_by_side_predict_as_each_alone(model: torch.nn.Module) -> No
     with torch.no_grad():
         both = predict(model, concat_scenes([one, two]))
         alone = [predict(model, one), predict(model, two)]
-    torch.testing.assert_close(both.mu_m, torch.cat([p.mu_m for p in alone]), atol=1e-5, rtol=0)
+    # products of another width may round their last bit differently: 1e-6 relative
+    torch.testing.assert_close(both.mu_m, torch.cat([p.mu_m for p in alone]), atol=1e-5, rtol=1e-6)
 
 
 def test_scripted_model_equals_eager(model: torch.nn.Module) -> None:
