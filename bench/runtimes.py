@@ -3,7 +3,7 @@
     .venv/bin/python bench/runtimes.py [--model models/citf-default]
                                        [--samples data/cv/us101] [--scenes 1 4 16]
                                        [--repeats 40] [--profile]
-                                       [--aoti CHECKPOINT]
+                                       [--aoti CHECKPOINT] [--baseline DIR]
 
 On S real frames of 30-40 vehicles (every target of each frame), in rounds of a block
 of calls of each form (the first calls of a block untimed, so that one form's spinning
@@ -18,6 +18,9 @@ each. The model must have been exported
 with ``--onnx``. ``--profile`` also prints ONNX Runtime's time by operator type for one
 frame on two threads. ``--aoti`` adds the checkpoint's model compiled ahead of time by
 AOTInductor (``torch.export`` then ``aoti_compile_and_package``, 2 min), on one thread.
+``--baseline`` adds another export (say, the same checkpoint exported by the code before a
+change: TorchScript and ONNX files carry their own graph), each of its forms timed beside
+the same form of ``--model``.
 """
 
 from __future__ import annotations
@@ -89,30 +92,47 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=40)
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--aoti", type=Path, metavar="CHECKPOINT")
+    parser.add_argument("--baseline", type=Path, metavar="MODEL_DIR")
     args = parser.parse_args()
     torch.set_num_threads(1)  # the service's CITF_TORCH_THREADS
     flush_subnormals()
     samples = load_all_splits(args.samples)
     frames = dense_frames(samples)
-    scripted = load_exported(args.model)
-    h = scripted.history_steps
-    forms: dict[str, torch.nn.Module] = {
-        "TorchScript, 1 thread": scripted.module,
-        "TorchScript, 2 parts": scripted.split_rows(2).module,
-        "ONNX Runtime, 1 thread": onnx_form(args.model, 1, True, h),
-        "ONNX Runtime, 2 threads spinning": onnx_form(args.model, 2, True, h),
-        "ONNX Runtime, 2 threads sleeping": onnx_form(args.model, 2, False, h),
-        "ONNX Runtime, 2 parts": load_exported(args.model, runtime="onnx", threads=1)
-        .split_rows(2)
-        .module,
-    }
+    forms = runtime_forms(args.model)
+    if args.baseline is not None:  # its files hold their own code: both run here
+        after, before = forms, runtime_forms(args.baseline, sleeping=False)
+        forms = {
+            f"{side}{k}": group[k]
+            for k in after
+            for side, group in (("", after), ("before: ", before))
+            if k in group
+        }
     if args.aoti is not None:
         k = int(samples.tensors["agent_mask"].shape[1]) - 1
         forms["AOTInductor, 1 thread"] = AotiForm(args.aoti, k, Path(tempfile.mkdtemp()))
     print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
     print_times(forms, samples, frames, args.scenes, args.repeats)
     if args.profile:
-        _profile(args.model, samples.scene_batch(frames[0]), h)
+        _profile(
+            args.model, samples.scene_batch(frames[0]), load_exported(args.model).history_steps
+        )
+
+
+def runtime_forms(model_dir: Path, sleeping: bool = True) -> dict[str, torch.nn.Module]:
+    """The exported model in each runtime and arrangement the service can run it in."""
+    scripted = load_exported(model_dir)
+    h = scripted.history_steps
+    forms: dict[str, torch.nn.Module] = {
+        "TorchScript, 1 thread": scripted.module,
+        "TorchScript, 2 parts": scripted.split_rows(2).module,
+        "ONNX Runtime, 1 thread": onnx_form(model_dir, 1, True, h),
+        "ONNX Runtime, 2 threads spinning": onnx_form(model_dir, 2, True, h),
+    }
+    if sleeping:
+        forms["ONNX Runtime, 2 threads sleeping"] = onnx_form(model_dir, 2, False, h)
+    parts = load_exported(model_dir, runtime="onnx", threads=1).split_rows(2)
+    forms["ONNX Runtime, 2 parts"] = parts.module
+    return forms
 
 
 def print_times(

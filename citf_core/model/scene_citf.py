@@ -30,6 +30,7 @@ from citf_core.model.scene_frames import (
     first_differences,
     own_frame,
     pair_kinematics,
+    pair_steps,
     target_slots,
 )
 from citf_core.model.scene_interaction import SceneLeanformer
@@ -128,20 +129,16 @@ class SceneCITF(CITF):
         )
         tokens = torch.cat(streams, dim=-1)  # eq. 32: O of every vehicle, (V, H, d_z)
         rows, slot_ok = target_slots(targets, neighbors)
-        pair, pair_ok = torch.zeros(0), torch.zeros(0, dtype=torch.bool)
         if self.scene_leanformer is not None:
-            pair, pair_ok = pair_kinematics(
-                raw, vehicle_heading_rad, valid, rows, slot_ok, self.relative_priority
-            )
-            slot_valid = valid[rows] & slot_ok[:, :, None]
+            steps = pair_steps(raw, vehicle_heading_rad, valid, rows, self.relative_priority)
             l_q, l_k = self._extra_tokens([s[targets][:, None] for s in streams])
             o_bar = self.scene_leanformer(
                 tokens,
                 rows,
                 slot_ok,
-                pair,
+                steps,
                 self.normalizer.pair_scale(self.relative_priority),
-                slot_valid,
+                valid,
                 l_q,
                 l_k,
             )
@@ -152,10 +149,7 @@ class SceneCITF(CITF):
         own_target = own[targets]  # (B, H, 6): the target's track in its own frame
         std_target = zero_invalid(self.normalizer.kinematics(own_target), valid[targets])
         if self.heads_read_neighbours:  # the heads read the neighbours (slots 1..K)
-            if self.scene_leanformer is None or not self.relative_priority:
-                pair, pair_ok = pair_kinematics(
-                    raw, vehicle_heading_rad, valid, rows, slot_ok, True
-                )
+            pair, pair_ok = pair_kinematics(raw, vehicle_heading_rad, valid, rows, slot_ok, True)
             scaled = self.normalizer.pair(pair[:, 1:], True)
             out = self.decoder(o_bar, std_target, scaled, pair_ok[:, 1:])
         else:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import torch
 from torch import Tensor
+from torch.nn import functional
 
 
 def rotate_all(x: Tensor, cos: Tensor, sin: Tensor) -> Tensor:
@@ -64,6 +65,28 @@ def pair_kinematics(
     shifted = torch.cat([kin[..., :2] - origin, kin[..., 2:]], dim=-1)
     local = rotate_all(shifted, cos, sin)
     return torch.where(slot_valid[..., None], local, torch.zeros_like(local)), slot_valid
+
+
+def pair_steps(
+    kinematics: Tensor, heading_rad: Tensor, valid: Tensor, rows: Tensor, relative: bool
+) -> Tensor:
+    """``pair_kinematics`` step-major, (H, N, 6) with N = B * S the slots of every target in
+    order, wherever the slot is observed; elsewhere undefined (finite), for a caller that
+    masks those steps itself. Step-major, so that each broadcast repeats a per-slot operand
+    over the leading axis: ONNX Runtime is slow where one repeats over a middle axis."""
+    s = rows.shape[1]
+    flat = rows.reshape(-1)
+    target_of = rows[:, :1].expand(-1, s).reshape(-1)  # (N,): the target of every slot
+    by_step = kinematics.transpose(0, 1)  # (H, V, 6)
+    kin = torch.index_select(by_step, 1, flat)  # (H, N, 6)
+    if relative:
+        both = valid.t()[:, flat] & valid.t()[:, target_of]
+        diff = kin - torch.index_select(by_step, 1, target_of)
+        shifted = torch.where(both[..., None], diff, torch.zeros_like(diff))
+    else:  # the target's current position; velocity and acceleration keep their origin
+        origin = functional.pad(kinematics[target_of, -1, :2], (0, 4))  # (N, 6)
+        shifted = kin - origin
+    return rotate_all(shifted, torch.cos(heading_rad[target_of]), torch.sin(heading_rad[target_of]))
 
 
 def first_differences(x: Tensor, valid: Tensor) -> Tensor:

@@ -12,9 +12,10 @@ MLP acts on that sum, so it is applied to the V vehicle tokens once and its pair
 target terms are added before the ReLU: the same function as projecting every pair token.
 
 The pair tokens are laid out step-major, (H, B * S, .), and each head's W_i is applied on
-its own, so that U_i and F_i compress every slot of every target in one product per head
-and no transpose of the pair tokens is needed; the next Linear's bias rides as a last
-channel of 1, masked with its step (docs/performance.md, Model, has the A/B).
+its own, so that U_i and F_i compress every slot of every target in one product and no
+transpose of the pair tokens is needed; the next Linear's bias rides as a last channel of
+1, and an unobserved step is masked by -1e9 in its vehicle's row before the ReLU, so no
+pass over the pair tokens masks them (docs/performance.md, Model, has the A/B).
 """
 
 from __future__ import annotations
@@ -32,8 +33,9 @@ from citf_core.model.layers import RowLinear, key_bias, linear_rows, mlp
 
 class SceneLeanformer(nn.Module):
     """vehicle tokens (V, H, d), slot rows (B, S), slot_ok (B, S), raw pair features
-    (B, S, H, 6) (zero where undefined) and their scale (6), slot step validity (B, S, H),
-    the targets' L_q and L_k (B, H, d) or None -> O_bar (B, H, d)."""
+    step-major (H, B * S, 6) (:func:`citf_core.model.scene_frames.pair_steps`) and their
+    scale (6), vehicle validity (V, H), the targets' L_q and L_k (B, H, d) or None ->
+    O_bar (B, H, d)."""
 
     def __init__(self, config: CITFConfig) -> None:
         super().__init__()
@@ -61,37 +63,36 @@ class SceneLeanformer(nn.Module):
         tokens: Tensor,
         rows: Tensor,
         slot_ok: Tensor,
-        pair: Tensor,
+        pair_steps: Tensor,
         pair_scale: Tensor,
-        slot_valid: Tensor,
+        valid: Tensor,
         l_q: Tensor | None,
         l_k: Tensor | None,
     ) -> Tensor:
-        b, s, h = slot_valid.shape
-        d = tokens.shape[-1]
+        b, s = rows.shape
+        h, d = tokens.shape[1], tokens.shape[2]
         targets = rows[:, 0]
         target = tokens[targets]  # (B, H, d)
         q = self.w_q(self.pre_q(target if l_q is None else target + l_q))
-        # unobserved steps must not enter U, F: a 7th pair channel, 1 there, pushes the
-        # ReLU's input of every channel far below 0
-        unobserved = (~slot_valid)[..., None].to(tokens.dtype)
-        pair_steps = torch.cat([pair, unobserved], dim=-1).reshape(b * s, h, -1).transpose(0, 1)
-        flat = rows.reshape(-1)
+        # padding slots read row V, which is unobserved at every step
+        flat = torch.where(slot_ok, rows, tokens.shape[0]).reshape(-1)
         l_k_term = None if l_k is None else functional.linear(l_k, self.key_in.weight)
         k_weight, k_bias = _extended(self.key_in.weight, self.key_in.bias)
         v_weight, v_bias = _extended(self.value_in.weight, self.value_in.bias)
-        k_pair = _pair_weight(k_weight, self.pair_k.weight, pair_scale)
-        v_pair = _pair_weight(v_weight, self.pair_v.weight, pair_scale)
+        k_pair = torch.matmul(k_weight, self.pair_k.weight) / pair_scale  # (d + 1, 6)
+        v_pair = torch.matmul(v_weight, self.pair_v.weight) / pair_scale  # E acts on r / scale
         k_vehicle = linear_rows(tokens, k_weight, k_bias)  # (V, H, d + 1)
         v_vehicle = linear_rows(tokens, v_weight, v_bias)
-        k_in = _step_major(k_vehicle, flat, pair_steps, k_pair, l_k_term, s)
-        v_in = _step_major(v_vehicle, flat, pair_steps, v_pair, None, s)
+        k_in = _step_major(_masked(k_vehicle, valid), flat, pair_steps, k_pair, l_k_term, s)
+        v_in = _step_major(_masked(v_vehicle, valid), flat, pair_steps, v_pair, None, s)
         w_k = _with_bias(self.w_k.weight, self.w_k.bias)
         w_v = _with_bias(self.w_v.weight, self.w_v.bias)
         keys = self._compressed(k_in, w_k, self.u, b)
         values = self._compressed(v_in, w_v, self.f, b)
         # the target's own value row (slot 0), unmasked: the skip path reads every step
-        v_own = v_vehicle[targets] + torch.matmul(pair[:, 0], v_pair[:, :-1].t())
+        own_pair = pair_steps.reshape(h, b, s, -1)[:, :, 0].transpose(0, 1)  # (B, H, 6)
+        own_pair = own_pair * valid[targets][..., None].to(own_pair.dtype)
+        v_own = v_vehicle[targets] + torch.matmul(own_pair, v_pair.t())
         v_target = functional.linear(torch.relu(v_own), w_v)
         q_heads = q.reshape(b, h, self.heads, self.head_dim).permute(2, 0, 1, 3)
         k_len = self.u.shape[1]
@@ -103,10 +104,10 @@ class SceneLeanformer(nn.Module):
         return heads_sum + torch.cat([self.skip_q(q), self.skip_v(v_target)], dim=-1)
 
     def _compressed(self, x: Tensor, linear: Tensor, proj: Tensor, b: int) -> Tensor:
-        """x (H, N, d + 1) masked step-major MLP inputs, their last channel the mask, and
-        [W | b] (d, d + 1) -> (heads, B, k * S, head_dim): per head i, U_i (or F_i) along
-        time of each slot's W_i x + b_i, keys ordered (k, S) within a target (attention
-        does not depend on their order)."""
+        """x (H, N, d + 1) step-major MLP outputs, zero where unobserved, else their last
+        channel 1, and [W | b] (d, d + 1) -> (heads, B, k * S, head_dim): per head i,
+        U_i (or F_i) along time of each slot's masked W_i x + b_i, keys ordered (k, S)
+        within a target (attention does not depend on their order)."""
         h, width = x.shape[0], x.shape[2]
         k_len = proj.shape[1]
         # along time first (one product for every head, slot and channel), then W_i: the
@@ -120,19 +121,18 @@ class SceneLeanformer(nn.Module):
 
 def _extended(weight: Tensor, bias: Tensor) -> tuple[Tensor, Tensor]:
     """The MLP's first Linear W (d, d), b (d) with one more output channel, constant 1:
-    (d + 1, d), (d + 1). After the ReLU and the mask it carries the next Linear's bias."""
+    (d + 1, d), (d + 1). After the ReLU it carries the next Linear's bias."""
     d = weight.shape[1]
     zero = torch.zeros(1, d, dtype=weight.dtype)
     return torch.cat([weight, zero]), torch.cat([bias, torch.ones(1, dtype=bias.dtype)])
 
 
-def _pair_weight(weight: Tensor, embed: Tensor, scale: Tensor) -> Tensor:
-    """W E r_ij for raw pair features and the mask channel: W (d + 1, d), E (d, 6) and the
-    pair's scale (6) -> (d + 1, 7), the product on r_ij / scale, then -1e9 per channel."""
-    on_pair = torch.matmul(weight, embed) / scale  # (d + 1, 6): E acts on r_ij / scale
-    # what the mask channel adds before the ReLU: far below any input
-    mask = torch.full((weight.shape[0], 1), -1e9, dtype=weight.dtype)
-    return torch.cat([on_pair, mask], dim=1)
+def _masked(per_vehicle: Tensor, valid: Tensor) -> Tensor:
+    """(V, H, C) -> (V + 1, H, C): -1e9 in every channel where the vehicle is unobserved
+    and in an added row V (padding), so that no pair or target term lifts the ReLU's input
+    above 0 there: those steps enter U_i and F_i as 0, the bias channel too."""
+    far = torch.full_like(per_vehicle[:1], -1e9)
+    return torch.cat([torch.where(valid[..., None], per_vehicle, far), far])
 
 
 def _with_bias(weight: Tensor, bias: Tensor) -> Tensor:
@@ -149,10 +149,10 @@ def _step_major(
     slots: int,
 ) -> Tensor:
     """ReLU(W O_j + b + W E r_ij [+ W L_k,i]) of every slot at every step, step-major
-    (H, N, d + 1), zero where the slot is unobserved, its last channel 1 elsewhere:
-    per_vehicle (V, H, d + 1) = W O_j + b, flat_rows (N,), pair_steps (H, N, 7), the pair
-    weight (d + 1, 7), target_term (B, H, d) or None. W acts on the V vehicle tokens once,
-    its pair and target terms are added before the ReLU."""
+    (H, N, d + 1): per_vehicle (V + 1, H, d + 1) = W O_j + b from :func:`_masked`,
+    flat_rows (N,), pair_steps (H, N, 6) raw r_ij, the pair weight (d + 1, 6),
+    target_term (B, H, d) or None. W acts on the V vehicle tokens once, its pair and
+    target terms are added before the ReLU."""
     h, n, width = pair_steps.shape[0], pair_steps.shape[1], per_vehicle.shape[-1]
     gathered = torch.index_select(per_vehicle.transpose(0, 1), 1, flat_rows)  # (H, N, d + 1)
     pre = torch.addmm(

@@ -12,7 +12,7 @@ import torch
 from citf_core.model.export import script_model
 from citf_core.model.inputs import predict
 from citf_core.model.registry import build_model
-from citf_core.model.scene_frames import own_frame, pair_kinematics, target_slots
+from citf_core.model.scene_frames import own_frame, pair_kinematics, pair_steps, target_slots
 from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.scene import build_scene
 from citf_core.sampling.window import SceneHistory, build_samples
@@ -58,6 +58,19 @@ def test_own_frames_and_pairs_are_those_of_the_windows() -> None:
     expected = (k - k[:, :1]) * (m & m[:, :1])[..., None]
     torch.testing.assert_close(pair, expected, atol=2e-5, rtol=0)
     torch.testing.assert_close(s.origin_xy_m.double(), w.origin_xy_m.double())
+
+
+@pytest.mark.parametrize("relative", [True, False])
+def test_step_major_pairs_are_the_pairs_wherever_the_slot_is_observed(relative: bool) -> None:
+    s = build_scene(highway(), TARGETS, SamplerConfig()).to_batch()
+    kin = s.kinematics * s.history_mask[..., None]  # as the model sees it
+    rows, ok = target_slots(s.targets, s.neighbors)
+    pair, _ = pair_kinematics(kin, s.vehicle_heading_rad, s.history_mask, rows, ok, relative)
+    steps = pair_steps(kin, s.vehicle_heading_rad, s.history_mask, rows, relative)
+    b, n, h = rows.shape[0], rows.shape[1], kin.shape[1]
+    observed = (s.history_mask[rows] & ok[:, :, None]).reshape(b * n, h).t()
+    expected = pair.reshape(b * n, h, 6).transpose(0, 1)
+    torch.testing.assert_close(steps[observed], expected[observed], atol=1e-6, rtol=0)
 
 
 def _rotated(scene: SceneHistory, angle: float, shift: tuple[float, float]) -> SceneHistory:

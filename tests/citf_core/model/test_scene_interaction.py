@@ -50,7 +50,9 @@ def slot_by_slot(
 
 
 def inputs(seed: int) -> tuple[Tensor, ...]:
-    """A scene of 9 vehicles, 5 targets of 4 slots, padding slots and unobserved steps."""
+    """A scene of 9 vehicles, 5 targets of 4 slots, padding slots and unobserved steps:
+    tokens, rows, slot_ok, the slot-major pair (zero where unobserved), its step-major form
+    (noise where unobserved), its scale, the vehicles' and the slots' validity."""
     g = torch.Generator().manual_seed(seed)
     c = CITFConfig()
     v, b, s, h, d = 9, 5, 4, c.history_steps, c.lean_dim
@@ -59,38 +61,39 @@ def inputs(seed: int) -> tuple[Tensor, ...]:
     rows[:, 0] = torch.arange(b)
     slot_ok = torch.rand(b, s, generator=g) > 0.3
     slot_ok[:, 0] = True
-    slot_valid = (torch.rand(b, s, h, generator=g) > 0.2) & slot_ok[:, :, None]
+    valid = torch.rand(v, h, generator=g) > 0.2
+    slot_valid = valid[rows] & slot_ok[:, :, None]
     pair = torch.randn(b, s, h, 6, generator=g) * slot_valid[..., None]
+    noise = 5.0 * torch.randn(b, s, h, 6, generator=g) * (~slot_valid)[..., None]
+    steps = (pair + noise).reshape(b * s, h, 6).transpose(0, 1)
     scale = torch.rand(6, generator=g) + 0.5
-    return tokens, rows, slot_ok, pair, scale, slot_valid
+    return tokens, rows, slot_ok, pair, steps, scale, valid, slot_valid
 
 
 @pytest.mark.parametrize("with_targets_terms", [True, False])
 def test_step_major_forward_equals_the_slot_by_slot_equations(with_targets_terms: bool) -> None:
+    """Also: what a padding slot or an unobserved step holds (noise here) does not enter."""
     torch.manual_seed(0)
     c = CITFConfig()
     m = SceneLeanformer(c).eval()
-    tokens, rows, slot_ok, pair, scale, slot_valid = inputs(1)
+    tokens, rows, slot_ok, pair, steps, scale, valid, slot_valid = inputs(1)
     b, h, d = rows.shape[0], c.history_steps, c.lean_dim
     l_q, l_k = (torch.randn(b, h, d), torch.randn(b, h, d)) if with_targets_terms else (None, None)
     with torch.no_grad():
-        got = m(tokens, rows, slot_ok, pair, scale, slot_valid, l_q, l_k)
+        got = m(tokens, rows, slot_ok, steps, scale, valid, l_q, l_k)
         expected = slot_by_slot(m, tokens, rows, slot_ok, pair / scale, slot_valid, l_q, l_k)
-        scripted = torch.jit.script(m)(tokens, rows, slot_ok, pair, scale, slot_valid, l_q, l_k)
+        scripted = torch.jit.script(m)(tokens, rows, slot_ok, steps, scale, valid, l_q, l_k)
     torch.testing.assert_close(got, expected, atol=1e-6, rtol=1e-5)
     torch.testing.assert_close(scripted, got, atol=1e-6, rtol=1e-5)
 
 
-def test_unobserved_steps_and_padding_slots_do_not_enter() -> None:
-    """Changing what a padding slot or an unobserved step holds changes nothing."""
+def test_padding_slots_read_nothing_of_the_row_they_point_at() -> None:
     torch.manual_seed(0)
     m = SceneLeanformer(CITFConfig()).eval()
-    tokens, rows, slot_ok, pair, scale, slot_valid = inputs(2)
+    tokens, rows, slot_ok, _, steps, scale, valid, _ = inputs(2)
     other = rows.clone()
-    other[~slot_ok] = (rows[~slot_ok] + 1) % tokens.shape[0]  # padding points elsewhere
-    noisy = pair + 5.0 * (~slot_valid)[..., None] * torch.randn(pair.shape)
-    noisy[:, 0] = pair[:, 0]  # the target's own row reaches the skip path at every step
+    other[~slot_ok] = (rows[~slot_ok] + 1) % tokens.shape[0]
     with torch.no_grad():
-        a = m(tokens, rows, slot_ok, pair, scale, slot_valid, None, None)
-        b = m(tokens, other, slot_ok, noisy, scale, slot_valid, None, None)
+        a = m(tokens, rows, slot_ok, steps, scale, valid, None, None)
+        b = m(tokens, other, slot_ok, steps, scale, valid, None, None)
     torch.testing.assert_close(a, b, atol=1e-6, rtol=1e-5)
