@@ -255,8 +255,10 @@ results: cv-data cv-aug-data cv-short-data cv-ahead-data cv-lanes-data
 		--jobs 2
 	$(BIN)/citf cv --protocol $(AHEAD_PROTOCOL) --recipe $(AHEAD_RECIPE) --out $(AHEAD_RUN) \
 		--jobs 2
-	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe configs/cv/screen/lstm-i80-short.json \
-		--out $(RUNS)/cv/screen-lstm-i80-short --jobs 2
+	for s in lstm-i80-short lstm-i80-short-6ep-last; do \
+		$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe configs/cv/screen/$$s.json \
+			--out $(RUNS)/cv/screen-$$s --jobs 2 || exit 1; \
+	done
 	$(BIN)/citf cv --protocol $(SHORT_PROTOCOL) --recipe $(SHORT_RECIPE) --out $(SHORT_RUN) \
 		--jobs 2
 	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --recipe $(I80_C_RECIPE) --out $(I80_C_RUN) \
