@@ -167,7 +167,8 @@ def gaussian_params(raw: Tensor, mu_scale_m: float = 1.0) -> tuple[Tensor, Tenso
 
 def softplus(x: Tensor) -> Tensor:
     """log(1 + exp(x)) as max(x, 0) + log1p(exp(-|x|)): the same function, in element-wise
-    operators that ONNX Runtime vectorises (its Softplus kernel is ~10x slower a value)."""
+    operators that ONNX Runtime vectorises, as its Softplus kernel is not
+    (docs/performance.md, the step-major Leanformer)."""
     return torch.relu(x) + torch.log1p(torch.exp(-torch.abs(x)))
 
 

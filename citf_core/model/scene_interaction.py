@@ -11,11 +11,12 @@ position, velocity and acceleration in i's frame, scaled). The first Linear of e
 MLP acts on that sum, so it is applied to the V vehicle tokens once and its pair and
 target terms are added before the ReLU: the same function as projecting every pair token.
 
-The pair tokens are laid out step-major, (H, B * S, .), and each head's W_i is applied on
-its own, so that U_i and F_i compress every slot of every target in one product and no
-transpose of the pair tokens is needed; the next Linear's bias rides as a last channel of
-1, and an unobserved step is masked by -1e9 in its vehicle's row before the ReLU, so no
-pass over the pair tokens masks them (docs/performance.md, Model, has the A/B).
+The pair tokens are laid out step-major, (H, B * S, .): U_i and F_i act along time first,
+in one product for every head, slot and channel, then each head's W_i (linear maps
+commute), so no transpose of the pair tokens is needed; W_i's bias rides as a last input
+channel of 1, and an unobserved step or a padding slot is masked by -1e9 in its vehicle's
+row before the ReLU, so no pass over the pair tokens masks them. The same function, in
+fewer and cheaper passes over the largest tensors (docs/performance.md, Model).
 """
 
 from __future__ import annotations
