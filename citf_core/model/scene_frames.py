@@ -51,20 +51,14 @@ def pair_kinematics(
     """Each slot's kinematics seen from its target: (B, S, H, 6), and where it is defined
     (B, S, H) bool. ``relative``: slot minus target at the same step (eq. 29's P_i0), zero
     unless both are observed; else the slot's own (p, v, a) in the target's frame (ablation
-    Model C)."""
-    target = rows[:, 0]
-    slot_valid = valid[rows] & slot_ok[:, :, None]
-    cos = torch.cos(heading_rad[target])[:, None, None]
-    sin = torch.sin(heading_rad[target])[:, None, None]
-    kin = kinematics[rows]  # (B, S, H, 6)
+    Model C), zero where the slot is unobserved. :func:`pair_steps` slot-major, masked."""
+    b, s = rows.shape
+    defined = valid[rows] & slot_ok[:, :, None]
     if relative:
-        both = slot_valid & valid[target][:, None, :]
-        diff = rotate_all(kin - kin[:, :1], cos, sin)
-        return torch.where(both[..., None], diff, torch.zeros_like(diff)), both
-    origin = kinematics[target][:, None, -1:, :2]  # the target's current position
-    shifted = torch.cat([kin[..., :2] - origin, kin[..., 2:]], dim=-1)
-    local = rotate_all(shifted, cos, sin)
-    return torch.where(slot_valid[..., None], local, torch.zeros_like(local)), slot_valid
+        defined = defined & valid[rows[:, 0]][:, None, :]
+    steps = pair_steps(kinematics, heading_rad, valid, rows, relative)  # (H, B * S, 6)
+    pair = steps.transpose(0, 1).reshape(b, s, kinematics.shape[1], -1)
+    return torch.where(defined[..., None], pair, torch.zeros_like(pair)), defined
 
 
 def pair_steps(

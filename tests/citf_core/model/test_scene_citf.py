@@ -60,17 +60,21 @@ def test_own_frames_and_pairs_are_those_of_the_windows() -> None:
     torch.testing.assert_close(s.origin_xy_m.double(), w.origin_xy_m.double())
 
 
-@pytest.mark.parametrize("relative", [True, False])
-def test_step_major_pairs_are_the_pairs_wherever_the_slot_is_observed(relative: bool) -> None:
-    s = build_scene(highway(), TARGETS, SamplerConfig()).to_batch()
+def test_absolute_pairs_are_the_windows_slots_in_the_targets_frame() -> None:
+    """Model C's pair features: each slot's own (p, v, a) as the window holds it."""
+    scene = highway()
+    w = build_samples(scene, TARGETS, SamplerConfig()).to_batch()
+    s = build_scene(scene, TARGETS, SamplerConfig()).to_batch()
     kin = s.kinematics * s.history_mask[..., None]  # as the model sees it
     rows, ok = target_slots(s.targets, s.neighbors)
-    pair, _ = pair_kinematics(kin, s.vehicle_heading_rad, s.history_mask, rows, ok, relative)
-    steps = pair_steps(kin, s.vehicle_heading_rad, s.history_mask, rows, relative)
+    pair, defined = pair_kinematics(kin, s.vehicle_heading_rad, s.history_mask, rows, ok, False)
+    assert torch.equal(defined, w.history_mask)
+    expected = w.kinematics * w.history_mask[..., None]
+    torch.testing.assert_close(pair, expected, atol=2e-5, rtol=0)
+    steps = pair_steps(kin, s.vehicle_heading_rad, s.history_mask, rows, False)
     b, n, h = rows.shape[0], rows.shape[1], kin.shape[1]
-    observed = (s.history_mask[rows] & ok[:, :, None]).reshape(b * n, h).t()
-    expected = pair.reshape(b * n, h, 6).transpose(0, 1)
-    torch.testing.assert_close(steps[observed], expected[observed], atol=1e-6, rtol=0)
+    observed = defined.reshape(b * n, h).t()
+    torch.testing.assert_close(steps[observed], pair.reshape(b * n, h, 6).transpose(0, 1)[observed])
 
 
 def _rotated(scene: SceneHistory, angle: float, shift: tuple[float, float]) -> SceneHistory:
