@@ -14,10 +14,10 @@ sleeping), and in two parts as the service runs it (``CITF_INFERENCE_PARTS=2``,
 :mod:`citf_core.model.onnx_parallel`: frames on two single-thread sessions in parallel,
 one frame on two threads). Frames side by side
 are separate scenes, as the service's micro-batch of sessions. Prints the median ms of
-each. The model must have been exported
-with ``--onnx``. ``--profile`` also prints ONNX Runtime's time by operator type for one
-frame on two threads. ``--aoti`` adds the checkpoint's model compiled ahead of time by
-AOTInductor (``torch.export`` then ``aoti_compile_and_package``, 2 min), on one thread.
+each. The model must have been exported with ``--onnx``. ``--profile`` also prints ONNX
+Runtime's time by operator type and by submodule for one frame on two threads. ``--aoti``
+adds the checkpoint's model compiled ahead of time by AOTInductor (``torch.export`` then
+``aoti_compile_and_package``, 2 min), on one thread.
 ``--baseline`` adds another export (say, the same checkpoint exported by the code before a
 change: TorchScript and ONNX files carry their own graph), each of its forms timed beside
 the same form of ``--model``.
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import statistics
 import sys
 import tempfile
@@ -113,9 +114,8 @@ def main() -> None:
     print(f"{args.model}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
     print_times(forms, samples, frames, args.scenes, args.repeats)
     if args.profile:
-        _profile(
-            args.model, samples.scene_batch(frames[0]), load_exported(args.model).history_steps
-        )
+        onnx_model = forms["ONNX Runtime, 1 thread"]  # an OnnxModel: it knows its history
+        _profile(args.model, samples.scene_batch(frames[0]), int(onnx_model.history_steps))
 
 
 def runtime_forms(model_dir: Path, sleeping: bool = True) -> dict[str, torch.nn.Module]:
@@ -174,8 +174,7 @@ def time_blocks(
 
 def _profile(model_dir: Path, batch: SceneBatch, history_steps: int, runs: int = 50) -> None:
     """ONNX Runtime's own profile of ``runs`` forwards: share of the operators' time and
-    calls per forward, by operator type."""
-    import json
+    calls per forward by operator type, and share of the time by submodule."""
     import os
 
     import onnxruntime
@@ -192,18 +191,41 @@ def _profile(model_dir: Path, batch: SceneBatch, history_steps: int, runs: int =
     trace = session.end_profiling()
     events = json.loads(Path(trace).read_text())
     os.remove(trace)
+    modules = module_of_nodes(model_dir / ONNX_FILE)
     us: Counter[str] = Counter()
     calls: Counter[str] = Counter()
+    by_module: Counter[str] = Counter()
     for e in events:
         if e.get("cat") == "Node" and e["name"].endswith("_kernel_time"):
             us[e["args"]["op_name"]] += e["dur"]
             calls[e["args"]["op_name"]] += 1
+            # a node ONNX Runtime fused is named after the first node it fused
+            node = e["name"][: -len("_kernel_time")].removeprefix("fused ").split("/")[0]
+            by_module[modules.get(node, "(made by ONNX Runtime)")] += e["dur"]
     total = sum(us.values())
     print(f"\nONNX Runtime, {batch.size} targets, 2 threads: {total / runs / 1e3:.2f} ms of "
           f"operators and {sum(calls.values()) / runs:.0f} calls per forward\n")  # fmt: skip
     print("| operator | share | calls per forward |\n|---|---:|---:|")
     for op, t in us.most_common(12):
         print(f"| {op} | {100 * t / total:.1f} % | {calls[op] / runs:.0f} |")
+    print("\n| module | share |\n|---|---:|")
+    for module, t in by_module.most_common():
+        print(f"| {module} | {100 * t / total:.1f} % |")
+
+
+def module_of_nodes(file: Path) -> dict[str, str]:
+    """Each node of an exported graph -> the model's submodule whose forward it was traced
+    in (the exporter's name scopes); code the model runs outside a submodule's forward
+    (its own forward, a submodule's other methods) has none."""
+    import onnx
+
+    out = {}
+    for node in onnx.load(str(file)).graph.node:
+        meta = {p.key: p.value for p in node.metadata_props}
+        scopes = json.loads(meta.get("pkg.torch.onnx.name_scopes", "[]").replace("'", '"'))
+        top = ".".join(scopes[1].split(".")[:2]) if len(scopes) > 2 else ""  # model.NAME
+        out[node.name] = top or "(outside any submodule's forward)"
+    return out
 
 
 if __name__ == "__main__":
