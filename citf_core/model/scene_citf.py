@@ -29,8 +29,8 @@ from citf_core.model.scene_encoders import SceneSafetyAssessment
 from citf_core.model.scene_frames import (
     first_differences,
     own_frame,
-    pair_kinematics,
     pair_steps,
+    slot_major,
     target_slots,
 )
 from citf_core.model.scene_interaction import SceneLeanformer
@@ -129,6 +129,7 @@ class SceneCITF(CITF):
         )
         tokens = torch.cat(streams, dim=-1)  # eq. 32: O of every vehicle, (V, H, d_z)
         rows, slot_ok = target_slots(targets, neighbors)
+        steps = torch.zeros(0)
         if self.scene_leanformer is not None:
             steps = pair_steps(raw, vehicle_heading_rad, valid, rows, self.relative_priority)
             l_q, l_k = self._extra_tokens([s[targets][:, None] for s in streams])
@@ -149,7 +150,9 @@ class SceneCITF(CITF):
         own_target = own[targets]  # (B, H, 6): the target's track in its own frame
         std_target = zero_invalid(self.normalizer.kinematics(own_target), valid[targets])
         if self.heads_read_neighbours:  # the heads read the neighbours (slots 1..K)
-            pair, pair_ok = pair_kinematics(raw, vehicle_heading_rad, valid, rows, slot_ok, True)
+            if self.scene_leanformer is None or not self.relative_priority:
+                steps = pair_steps(raw, vehicle_heading_rad, valid, rows, True)
+            pair, pair_ok = slot_major(steps, valid, rows, slot_ok, True)
             scaled = self.normalizer.pair(pair[:, 1:], True)
             out = self.decoder(o_bar, std_target, scaled, pair_ok[:, 1:])
         else:

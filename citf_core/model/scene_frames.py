@@ -51,13 +51,21 @@ def pair_kinematics(
     """Each slot's kinematics seen from its target: (B, S, H, 6), and where it is defined
     (B, S, H) bool. ``relative``: slot minus target at the same step (eq. 29's P_i0), zero
     unless both are observed; else the slot's own (p, v, a) in the target's frame (ablation
-    Model C), zero where the slot is unobserved. :func:`pair_steps` slot-major, masked."""
+    Model C), zero where the slot is unobserved."""
+    steps = pair_steps(kinematics, heading_rad, valid, rows, relative)
+    return slot_major(steps, valid, rows, slot_ok, relative)
+
+
+def slot_major(
+    steps: Tensor, valid: Tensor, rows: Tensor, slot_ok: Tensor, relative: bool
+) -> tuple[Tensor, Tensor]:
+    """:func:`pair_steps`' (H, B * S, 6) -> :func:`pair_kinematics`' pair (B, S, H, 6),
+    zero where undefined, and where it is defined (B, S, H)."""
     b, s = rows.shape
     defined = valid[rows] & slot_ok[:, :, None]
     if relative:
         defined = defined & valid[rows[:, 0]][:, None, :]
-    steps = pair_steps(kinematics, heading_rad, valid, rows, relative)  # (H, B * S, 6)
-    pair = steps.transpose(0, 1).reshape(b, s, kinematics.shape[1], -1)
+    pair = steps.transpose(0, 1).reshape(b, s, steps.shape[0], -1)
     return torch.where(defined[..., None], pair, torch.zeros_like(pair)), defined
 
 
@@ -74,13 +82,15 @@ def pair_steps(
     by_step = kinematics.transpose(0, 1)  # (H, V, 6)
     kin = torch.index_select(by_step, 1, flat)  # (H, N, 6)
     if relative:
-        both = valid.t()[:, flat] & valid.t()[:, target_of]
+        observed = valid.t()  # (H, V)
+        both = observed[:, flat] & observed[:, target_of]
         diff = kin - torch.index_select(by_step, 1, target_of)
         shifted = torch.where(both[..., None], diff, torch.zeros_like(diff))
     else:  # the target's current position; velocity and acceleration keep their origin
         origin = functional.pad(kinematics[target_of, -1, :2], (0, 4))  # (N, 6)
         shifted = kin - origin
-    return rotate_all(shifted, torch.cos(heading_rad[target_of]), torch.sin(heading_rad[target_of]))
+    heading = heading_rad[target_of]
+    return rotate_all(shifted, torch.cos(heading), torch.sin(heading))
 
 
 def first_differences(x: Tensor, valid: Tensor) -> Tensor:
