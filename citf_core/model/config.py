@@ -32,6 +32,7 @@ ADDED_CITF_FIELDS: dict[str, Any] = {
     "maneuver_neighbors": False,
     "maneuver_neighbor_dim": 32,
     "mode_head": False,
+    "decoder_layers": 2,
 }
 
 
@@ -80,6 +81,9 @@ class CITFConfig:
     lean_rank: int = 8  # k: the Linformer projection of the n = history_steps tokens
     decoder_dim: int = 92
     decoder_groups: int = 4
+    # F_theta applications of eq. 39: 2 as the paper writes it, or 1 (the decoder's second
+    # LSTM is most of its cost; see decoder.py)
+    decoder_layers: int = 2
     mu_scale_m: float = 2.0  # output scale of the mean positions (see layers.gaussian_params)
     velocity_prior: bool = True  # predict the residual on p + v t (see prior.py)
     use_safety: bool = True
@@ -111,6 +115,8 @@ class CITFConfig:
             raise ValueError("stream_dim must be divisible by lean_heads (d_z splits into heads)")
         if self.decoder_dim % self.decoder_groups:
             raise ValueError("decoder_dim must be divisible by decoder_groups")
+        if self.decoder_layers not in (1, 2):
+            raise ValueError(f"decoder_layers must be 1 or 2, got {self.decoder_layers!r}")
         if self.lean_rank > self.history_steps:
             raise ValueError("lean_rank must not exceed history_steps (it is a reduction)")
         if self.use_behaviour and not self.use_safety:

@@ -6,6 +6,9 @@ whole future (F steps x M modes x 5 parameters) and two heads to the maneuvers. 
 runs over the future, and none per mode: a recurrent pass per mode and future step would be
 most of the forward pass's time.
 
+**Option (``decoder_layers`` 1):** F_theta once instead of twice, its last output the
+summary: the second LSTM over the first's 16 outputs is most of the decoder's cost.
+
 **Choice (maneuver heads):** with ``maneuver_history`` the two maneuver heads read, beside
 the decoder's summary, an MLP embedding of the target's own standardised (p, v, a) history
 (H x 6 values), as CS-LSTM's heads read the encoding of the target's own track. Reached
@@ -67,7 +70,7 @@ class MultimodalDecoder(nn.Module):
         self.n_modes = config.n_modes
         self.mu_scale_m = float(config.mu_scale_m)
         self.first = FTheta(config.lean_dim, d, config.decoder_groups)
-        self.second = FTheta(d, d, config.decoder_groups)
+        self.second = FTheta(d, d, config.decoder_groups) if config.decoder_layers == 2 else None
         self.head = nn.Linear(d, self.n_modes * self.future_steps * 5)
         ego = config.maneuver_history_dim if config.maneuver_history else 0
         self.ego = (
@@ -106,7 +109,10 @@ class MultimodalDecoder(nn.Module):
         pair (B, K, H, 6) and pair_defined (B, K, H): the neighbours relative to the target,
         scaled (read only with ``maneuver_neighbors``)."""
         b = o_bar.shape[0]
-        summary = self.second(self.first(o_bar), last_only=True)[:, 0]  # (B, d): current step
+        if self.second is not None:
+            summary = self.second(self.first(o_bar), last_only=True)[:, 0]  # (B, d): now
+        else:
+            summary = self.first(o_bar, last_only=True)[:, 0]
         raw = self.head(summary).reshape(b, self.n_modes, self.future_steps, 5)
         mu, sigma, rho = gaussian_params(raw, self.mu_scale_m)
         heads_in = summary
