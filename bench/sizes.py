@@ -1,11 +1,14 @@
-"""The scene model's forward at several decoder widths, as the service runs it, interleaved.
+"""The scene model's forward at several decoder sizes, as the service runs it, interleaved.
 
-    .venv/bin/python bench/sizes.py [--decoder-dims 92 64 48] [--ablation C]
+    .venv/bin/python bench/sizes.py [--decoder-dims 92 64 48] [--decoder-layers 2]
+                                    [--ablation C] [--model models/citf-default]
                                     [--samples data/cv/us101] [--scenes 1 4 16]
                                     [--repeats 40]
 
-For each width an untrained ``citf-scene`` of the shipped ablation (every other size the
-default) is exported with ``model.onnx`` and loaded as the service loads it: ONNX Runtime
+For each width and number of F_theta layers (``decoder_layers``) an untrained
+``citf-scene`` of the shipped ablation (every other size the default) is exported with
+``model.onnx``, for the neighbour tables of ``--model``'s training data (its manifest's
+sampler: the samples must have as many neighbours), and loaded as the service loads it: ONNX Runtime
 in two single-thread parts (``CITF_INFERENCE_PARTS=2``) and in one session of two
 threads. On S real frames of 30-40 vehicles (every target of each frame), the forms are
 timed in rounds (``runtimes.print_times``); prints the median ms, the parameters and the
@@ -15,6 +18,8 @@ MFLOP of one forward. Weights do not change the cost, so untrained models measur
 from __future__ import annotations
 
 import argparse
+import itertools
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -35,7 +40,9 @@ from citf_core.sampling.shards import load_all_splits
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--decoder-dims", type=int, nargs="+", default=[92, 64, 48])
+    parser.add_argument("--decoder-layers", type=int, nargs="+", default=[2])
     parser.add_argument("--ablation", default="C")
+    parser.add_argument("--model", type=Path, default=Path("models/citf-default"))
     parser.add_argument("--samples", type=Path, default=Path("data/cv/us101"))
     parser.add_argument("--scenes", type=int, nargs="+", default=[1, 4, 16])
     parser.add_argument("--repeats", type=int, default=40)
@@ -45,23 +52,25 @@ def main() -> None:
     samples = load_all_splits(args.samples)
     frames = dense_frames(samples)
     folder = Path(tempfile.mkdtemp())
+    summary = json.loads((args.model / "manifest.json").read_text())["training_summary"]
     forms: dict[str, torch.nn.Module] = {}
-    eager: dict[int, torch.nn.Module] = {}
-    for dim in args.decoder_dims:
+    eager: dict[str, torch.nn.Module] = {}
+    for dim, layers in itertools.product(args.decoder_dims, args.decoder_layers):
         torch.manual_seed(0)
-        config = CITFConfig.ablation(args.ablation, decoder_dim=dim).to_dict()
-        eager[dim] = build_model("citf-scene", config).eval()
-        out = export_model(eager[dim], folder / str(dim), onnx=True)
-        forms[f"{dim}, 2 parts"] = (
+        name = f"{dim} x {layers}"
+        config = CITFConfig.ablation(args.ablation, decoder_dim=dim, decoder_layers=layers)
+        eager[name] = build_model("citf-scene", config.to_dict()).eval()
+        out = export_model(eager[name], folder / f"{dim}-{layers}", summary, onnx=True)
+        forms[f"{name}, 2 parts"] = (
             load_exported(out, runtime="onnx", threads=1).split_rows(2).module
         )
-        forms[f"{dim}, 2 threads"] = load_exported(out, runtime="onnx", threads=2).module
+        forms[f"{name}, 2 threads"] = load_exported(out, runtime="onnx", threads=2).module
     one = samples.scene_batch(frames[0])
     print(f"Model {args.ablation}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
-    print("| decoder_dim | parameters | MFLOP (first frame) |\n|---:|---:|---:|")
-    for dim, model in eager.items():
+    print("| decoder_dim x layers | parameters | MFLOP (first frame) |\n|---|---:|---:|")
+    for name, model in eager.items():
         flops = forward_flops(model, _scene_args(one)).total / 1e6
-        print(f"| {dim} | {sum(p.numel() for p in model.parameters()):,} | {flops:.0f} |")
+        print(f"| {name} | {sum(p.numel() for p in model.parameters()):,} | {flops:.0f} |")
     print()
     print_times(forms, samples, frames, args.scenes, args.repeats)
 
