@@ -232,6 +232,23 @@ cv-screens-lanes: cv-aug-data cv-short-data cv-lanes-data
 		$(RUNS)/cv/screen-lstm-i80-short-6ep-last $(RUNS)/cv/screen-lstm-i80-short \
 		--run-folds 1,3 --out $(RUNS)/cv/screen-lstm-6ep-last-vs-lstm.json
 
+# Screens of a cheaper decoder against the shipped recipe, folds 1 and 3, each paired with
+# the shipped recipe's folds 1 and 3 (one core each, about 40 min a fold; finished folds are
+# not trained again): F_theta once instead of eq. 39's twice (decoder_layers 1).
+SPEED_SCREENS := dec1
+.PHONY: cv-screens-speed
+cv-screens-speed: cv-lanes-data
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) \
+		--run-folds 1,3 --jobs 2
+	for s in $(SPEED_SCREENS); do \
+		$(BIN)/citf cv --protocol $(LANES_PROTOCOL) \
+			--recipe configs/cv/screen/i80-C-short-lanes2-ahead3-k12-6ep-last-$$s.json \
+			--out $(DEFAULT_RUN)-$$s --run-folds 1,3 --jobs 2 || exit 1; \
+		$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN)-$$s \
+			$(DEFAULT_RUN) --run-folds 1,3 --out $(RUNS)/cv/screen-$$s-vs-shipped.json \
+			|| exit 1; \
+	done
+
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
 # only the current step, which no set drops, so its row is the same).
