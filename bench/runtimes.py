@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import random
 import statistics
 import sys
 import tempfile
@@ -159,10 +160,16 @@ def time_blocks(
     fns: dict[str, Callable[[], object]], repeats: int, block: int = 5, untimed: int = 2
 ) -> dict[str, float]:
     """Median ms of each callable over ``repeats`` timed calls, in rounds of ``untimed``
-    calls then ``block`` timed calls of each in turn."""
+    calls then ``block`` timed calls of each in turn, the order shuffled each round
+    (seeded): the VM's speed drifts within a round, and a fixed order would give one form
+    always the same place in it."""
     times: dict[str, list[float]] = {k: [] for k in fns}
+    order = random.Random(0)
     for _ in range(max(1, repeats // block)):
-        for name, fn in fns.items():
+        names = list(fns)
+        order.shuffle(names)
+        for name in names:
+            fn = fns[name]
             for _ in range(untimed):
                 fn()
             for _ in range(block):
