@@ -234,8 +234,9 @@ cv-screens-lanes: cv-aug-data cv-short-data cv-lanes-data
 
 # Screens of a cheaper decoder against the shipped recipe, folds 1 and 3, each paired with
 # the shipped recipe's folds 1 and 3 (one core each, about 40 min a fold; finished folds are
-# not trained again): F_theta once instead of eq. 39's twice (decoder_layers 1).
-SPEED_SCREENS := dec1
+# not trained again): F_theta once instead of eq. 39's twice (decoder_layers 1), tokens of
+# 24 channels instead of 36 (stream_dim 8), the Leanformer's rank 4 instead of 8.
+SPEED_SCREENS := dec1 s8 k4
 .PHONY: cv-screens-speed
 cv-screens-speed: cv-lanes-data
 	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) \

@@ -1,11 +1,12 @@
-"""The scene model's forward at several decoder sizes, as the service runs it, interleaved.
+"""The scene model's forward at several sizes, as the service runs it, interleaved.
 
-    .venv/bin/python bench/sizes.py [--decoder-dims 92 64 48] [--decoder-layers 2]
+    .venv/bin/python bench/sizes.py [--variants "" decoder_dim=64 decoder_dim=48]
                                     [--ablation C] [--model models/citf-default]
                                     [--samples data/cv/us101] [--scenes 1 4 16]
                                     [--repeats 40]
 
-For each width and number of F_theta layers (``decoder_layers``) an untrained
+For each variant (comma-separated CITFConfig fields with integer values, say
+``decoder_layers=1`` or ``stream_dim=8,lean_rank=4``; "" is the default) an untrained
 ``citf-scene`` of the shipped ablation (every other size the default) is exported with
 ``model.onnx``, for the neighbour tables of ``--model``'s training data (its manifest's
 sampler: the samples must have as many neighbours), and loaded as the service loads it: ONNX Runtime
@@ -18,7 +19,6 @@ MFLOP of one forward. Weights do not change the cost, so untrained models measur
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import sys
 import tempfile
@@ -39,8 +39,7 @@ from citf_core.sampling.shards import load_all_splits
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--decoder-dims", type=int, nargs="+", default=[92, 64, 48])
-    parser.add_argument("--decoder-layers", type=int, nargs="+", default=[2])
+    parser.add_argument("--variants", nargs="+", default=["", "decoder_dim=64", "decoder_dim=48"])
     parser.add_argument("--ablation", default="C")
     parser.add_argument("--model", type=Path, default=Path("models/citf-default"))
     parser.add_argument("--samples", type=Path, default=Path("data/cv/us101"))
@@ -55,24 +54,30 @@ def main() -> None:
     summary = json.loads((args.model / "manifest.json").read_text())["training_summary"]
     forms: dict[str, torch.nn.Module] = {}
     eager: dict[str, torch.nn.Module] = {}
-    for dim, layers in itertools.product(args.decoder_dims, args.decoder_layers):
+    for i, variant in enumerate(args.variants):
         torch.manual_seed(0)
-        name = f"{dim} x {layers}"
-        config = CITFConfig.ablation(args.ablation, decoder_dim=dim, decoder_layers=layers)
+        name = variant or "default"
+        config = CITFConfig.ablation(args.ablation, **_overrides(variant))
         eager[name] = build_model("citf-scene", config.to_dict()).eval()
-        out = export_model(eager[name], folder / f"{dim}-{layers}", summary, onnx=True)
+        out = export_model(eager[name], folder / str(i), summary, onnx=True)
         forms[f"{name}, 2 parts"] = (
             load_exported(out, runtime="onnx", threads=1).split_rows(2).module
         )
         forms[f"{name}, 2 threads"] = load_exported(out, runtime="onnx", threads=2).module
     one = samples.scene_batch(frames[0])
     print(f"Model {args.ablation}, {len(frames)} frames of 30-40 vehicles in {args.samples}\n")
-    print("| decoder_dim x layers | parameters | MFLOP (first frame) |\n|---|---:|---:|")
+    print("| variant | parameters | MFLOP (first frame) |\n|---|---:|---:|")
     for name, model in eager.items():
         flops = forward_flops(model, _scene_args(one)).total / 1e6
         print(f"| {name} | {sum(p.numel() for p in model.parameters()):,} | {flops:.0f} |")
     print()
     print_times(forms, samples, frames, args.scenes, args.repeats)
+
+
+def _overrides(variant: str) -> dict[str, int]:
+    """ "a=1,b=2" -> {"a": 1, "b": 2}; "" -> {}."""
+    pairs = [item.split("=", 1) for item in variant.split(",") if item]
+    return {key.strip(): int(value) for key, value in pairs}
 
 
 if __name__ == "__main__":
