@@ -68,7 +68,7 @@ def session(file: Path, threads: int, history: int, tweak: Tweak | None = None) 
 
 def quantized(file: Path, out_dir: Path) -> Path:
     """``file`` with int8 weights (``quantize_dynamic``). The exporter's recorded value
-    shapes disagree with ONNX's shape inference on one symbolic dimension, so they are
+    shapes disagree with ONNX's shape inference on one dimension, so they are
     dropped first (ONNX Runtime infers them again)."""
     import onnx
     from onnxruntime.quantization import QuantType, quantize_dynamic
