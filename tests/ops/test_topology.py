@@ -39,9 +39,10 @@ from tests.ops.servers import (
 from tests.requires import require
 
 
-@pytest.fixture(autouse=True)
+@pytest.fixture(autouse=True, scope="module")
 def _binaries() -> None:
-    """Skipped without nginx or prometheus, failed under CI (tests.requires)."""
+    """Skipped without nginx or prometheus, failed under CI (tests.requires). Module-scoped,
+    so that it runs before the module-scoped ``topology`` that starts them."""
     nginx = shutil.which("nginx") is not None or Path("/usr/sbin/nginx").exists()
     require(nginx, "the nginx binary (apt-get install nginx; .ci/run does)")
     require(
