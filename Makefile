@@ -232,9 +232,9 @@ cv-screens-lanes: cv-aug-data cv-short-data cv-lanes-data
 		$(RUNS)/cv/screen-lstm-i80-short-6ep-last $(RUNS)/cv/screen-lstm-i80-short \
 		--run-folds 1,3 --out $(RUNS)/cv/screen-lstm-6ep-last-vs-lstm.json
 
-# Screens of a cheaper decoder against the shipped recipe, folds 1 and 3, each paired with
-# the shipped recipe's folds 1 and 3 (one core each, about 40 min a fold; finished folds are
-# not trained again): F_theta once instead of eq. 39's twice (decoder_layers 1), tokens of
+# Screens of cheaper model shapes, folds 1 and 3 (two side by side, one core each, about
+# 30-40 min a fold; finished folds are not trained again), each paired with the shipped
+# recipe's folds 1 and 3 (docs/results.md): F_theta once instead of eq. 39's twice (decoder_layers 1), tokens of
 # 24 channels instead of 36 (stream_dim 8), the Leanformer's rank 4 instead of 8.
 SPEED_SCREENS := dec1 s8 k4
 .PHONY: cv-screens-speed

@@ -8,10 +8,10 @@
 For each variant (comma-separated CITFConfig fields with integer values, say
 ``decoder_layers=1`` or ``stream_dim=8,lean_rank=4``; "" is the default) an untrained
 ``citf-scene`` of the shipped ablation (every other size the default) is exported with
-``model.onnx``, for the neighbour tables of ``--model``'s training data (its manifest's
-sampler: the samples must have as many neighbours), and loaded as the service loads it: ONNX Runtime
-in two single-thread parts (``CITF_INFERENCE_PARTS=2``) and in one session of two
-threads. On S real frames of 30-40 vehicles (every target of each frame), the forms are
+``model.onnx`` for the neighbour tables of ``--model``'s training data (its manifest's
+sampler: the samples must have as many neighbours), and loaded as the service loads it:
+ONNX Runtime in two single-thread parts (``CITF_INFERENCE_PARTS=2``) and in one session
+of two threads. On S real frames of 30-40 vehicles (every target of each frame), the forms are
 timed in rounds (``runtimes.print_times``); prints the median ms, the parameters and the
 MFLOP of one forward. Weights do not change the cost, so untrained models measure it.
 """
@@ -75,7 +75,7 @@ def main() -> None:
 
 
 def _overrides(variant: str) -> dict[str, int]:
-    """ "a=1,b=2" -> {"a": 1, "b": 2}; "" -> {}."""
+    """A variant's fields: "a=1,b=2" gives {"a": 1, "b": 2}, the empty string none."""
     pairs = [item.split("=", 1) for item in variant.split(",") if item]
     return {key.strip(): int(value) for key, value in pairs}
 
