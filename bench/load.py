@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/load.py [--model DIR] [--sessions 1 8 32] [--rates 10 20]
                                    [--vehicles 10 40] [--seconds 3] [--queue-size 16]
+                                   [--max-paths all 3 1]
 
 Each cell streams synthetic highway scenes (vehicles in five lanes at constant speeds)
 with the replay client of ``citf replay`` (``service.client``): first 3.2 s of history as
@@ -9,9 +10,11 @@ fast as the server takes them (every target is pending, no model work), then ``-
 paced at ``--rate`` per session, every vehicle a target. Each session keeps one request in
 flight, as an AV stack's loop would, so more sessions than ``CITF_QUEUE_SIZE`` can fill
 the inference queue: the service must then answer 503 at once instead of queueing. A
-session that falls behind stops after ``--seconds`` of wall time (achieved < offered). The
-server's and this client's CPU over the measured seconds are columns too (cores busy on
-average): on 2 cores the client competes with the server for them. Prints a markdown
+session that falls behind stops after ``--seconds`` of wall time (achieved < offered).
+``--max-paths`` asks for the K most probable paths of each object (``all``: every path),
+which shrinks what the server renders and the client parses. The server's and this
+client's CPU over the measured seconds are columns too (cores busy on average): on 2
+cores the client competes with the server for them. Prints a markdown
 table and the machine; without ``--model`` an untrained model is exported to a
 temporary directory (the architecture, hence the cost, is the default model's).
 """
@@ -64,7 +67,13 @@ def cpu_s(pid: int) -> float:
 
 
 async def cell(
-    url: str, server_pid: int, sessions: int, rate_hz: float, vehicles: int, seconds: float
+    url: str,
+    server_pid: int,
+    sessions: int,
+    rate_hz: float,
+    vehicles: int,
+    seconds: float,
+    max_paths: int | None = None,
 ) -> dict:
     rec = highway(vehicles, WARMUP_S + seconds, rate_hz)
     prefix = f"load-{sessions}-{rate_hz:g}-{vehicles}-{time.monotonic_ns()}"
@@ -74,7 +83,7 @@ async def cell(
     await run_replay(warm, ReplayConfig(url, speed=1e3, timeout_s=30.0))
     start = WARMUP_S + 1.0 / rate_hz - 1e-6
     plans = [SessionPlan(p.session_id, rec, rec.scenes(None, start, seconds)) for p in warm]
-    config = ReplayConfig(url, speed=1.0, timeout_s=30.0, max_wall_s=seconds)
+    config = ReplayConfig(url, speed=1.0, timeout_s=30.0, max_wall_s=seconds, max_paths=max_paths)
     server0, client0 = cpu_s(server_pid), time.process_time()
     result = await run_replay(plans, config)
     server_s, client_s = cpu_s(server_pid) - server0, time.process_time() - client0
@@ -82,12 +91,22 @@ async def cell(
     predicted = sum(r.predicted for x in result.sessions for r in x.requests)
     return {
         "sessions": sessions, "rate": rate_hz, "vehicles": vehicles,
+        "paths": "all" if max_paths is None else max_paths,
         "offered": sessions * rate_hz, "achieved": s.achieved_rate_hz, "ok": s.ok,
         "shed": s.errors.get("503", 0),
         "other": sum(v for k, v in s.errors.items() if k != "503"),
         "targets_s": predicted / s.wall_s, "server_cores": server_s / result.wall_s,
         "client_cores": client_s / result.wall_s, **s.latency_ms,
     }  # fmt: skip
+
+
+def paths_arg(text: str) -> int | None:
+    """``--max-paths`` value: "all" (None) or a count >= 1."""
+    if text == "all":
+        return None
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"'all' or a count >= 1, not {text!r}")
+    return int(text)
 
 
 def machine() -> str:
@@ -107,6 +126,7 @@ def main() -> None:
     ap.add_argument("--vehicles", type=int, nargs="+", default=[10, 40])
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--queue-size", type=int, default=16)
+    ap.add_argument("--max-paths", type=paths_arg, nargs="+", default=[None])
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         model = args.model
@@ -125,8 +145,10 @@ def main() -> None:
             for v in args.vehicles:
                 for r in args.rates:
                     for n in args.sessions:
-                        rows.append(asyncio.run(cell(url, proc.pid, n, r, v, args.seconds)))
-                        print(f"done {n} sessions x {r:g} Hz x {v} vehicles", file=sys.stderr)
+                        for k in args.max_paths:
+                            rows.append(asyncio.run(cell(url, proc.pid, n, r, v, args.seconds, k)))
+                            print(f"done {n} sessions x {r:g} Hz x {v} vehicles, {k} paths",
+                                  file=sys.stderr)  # fmt: skip
         finally:
             proc.terminate()
             proc.wait(timeout=20)
@@ -135,12 +157,12 @@ def main() -> None:
           f"{load_before[1]:.2f}, {load_before[2]:.2f} before and {load_after[0]:.2f}, "
           f"{load_after[1]:.2f}, {load_after[2]:.2f} after; CITF_QUEUE_SIZE={args.queue_size}, "
           f"{args.seconds:g} s measured per cell.\n")  # fmt: skip
-    print("| sessions | Hz/session | vehicles | offered req/s | achieved req/s | ok | 503 "
+    print("| sessions | Hz/session | vehicles | paths | offered req/s | achieved req/s | ok | 503 "
           "| other errors | p50 ms | p90 ms | p99 ms | max ms | targets/s | server cores "
           "| client cores |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for x in rows:
-        cols = [x["sessions"], f"{x['rate']:g}", x["vehicles"], f"{x['offered']:.0f}",
+        cols = [x["sessions"], f"{x['rate']:g}", x["vehicles"], x["paths"], f"{x['offered']:.0f}",
                 f"{x['achieved']:.1f}", x["ok"], x["shed"], x["other"]]  # fmt: skip
         cols += ["-" if x[k] is None else f"{x[k]:.1f}" for k in ("p50", "p90", "p99", "max")]
         cols += [f"{x['targets_s']:.0f}", f"{x['server_cores']:.2f}", f"{x['client_cores']:.2f}"]

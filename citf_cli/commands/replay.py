@@ -58,6 +58,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--record", type=Path, default=None, help="write scenes and predictions "
                    "to this MCAP file (one session)")  # fmt: skip
     p.add_argument("--api-key", default=None, help="sent as Authorization: Bearer KEY")
+    p.add_argument("--max-paths", type=int, default=None, help="ask for the K most probable "
+                   "paths of each object (default: every path)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
 
@@ -101,7 +103,7 @@ def _plan(args: argparse.Namespace, recordings: list[Any]) -> tuple[Any, list[An
 
     try:
         config = ReplayConfig(args.url, args.transport, args.speed, args.rate, args.timeout,
-                              api_key=args.api_key)  # fmt: skip
+                              api_key=args.api_key, max_paths=args.max_paths)  # fmt: skip
         plans = plan_sessions(recordings, args.sessions, args.rate, args.offset, args.duration)
     except ValueError as exc:
         raise CliError(str(exc)) from exc

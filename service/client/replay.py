@@ -29,9 +29,12 @@ class ReplayConfig:
     timeout_s: float = 10.0
     max_wall_s: float | None = None  # stop sending after this long (bounded load runs)
     api_key: str | None = None
+    max_paths: int | None = None  # the k most probable paths of each object (None: all)
 
     def __post_init__(self) -> None:
         check_url(self.url)
+        if self.max_paths is not None and self.max_paths < 1:
+            raise ValueError(f"max paths must be >= 1, not {self.max_paths}")
         if not self.speed > 0:
             raise ValueError(f"speed must be > 0, not {self.speed}")
         if self.rate_hz is not None and not self.rate_hz > 0:
@@ -122,7 +125,10 @@ async def run_replay(
         config.url, api_key=config.api_key, timeout_s=config.timeout_s, limits=limits
     ) as client:
         wall0 = time.perf_counter() + 0.05
-        sessions = [client.session(p.session_id, transport=config.transport) for p in plans]
+        options = {} if config.max_paths is None else {"max_paths": config.max_paths}
+        sessions = [
+            client.session(p.session_id, transport=config.transport, **options) for p in plans
+        ]
         results = await asyncio.gather(
             *(
                 _run_session(p, s, config, wall0, on_request, on_answer)

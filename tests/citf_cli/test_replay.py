@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
+from citf_cli.commands.replay import load_source
 from citf_cli.main import main
+from service.client import ReplayConfig, run_replay
+from service.client.replay import plan_sessions
 from tests.ops.servers import Replica, start_replica, stop, wait_ready, write_recording
 from tests.service.conftest import model_dir
 
@@ -50,6 +55,26 @@ def test_replay_prints_and_writes_the_summary(
     assert "requests 79, ok 79, errors: none" in printed and "ADE" in printed
 
 
+@pytest.mark.parametrize("max_paths", [None, 1, 3])
+def test_the_replay_asks_for_max_paths(
+    server: Replica, tmp_path: Path, max_paths: int | None
+) -> None:
+    # predicted from 3 s on, scored while 5 s of future remain: t in [3, 4] s
+    rec = write_recording(tmp_path / "rec.parquet", seconds=9.0, lanes=2, per_lane=2)
+    plans = plan_sessions(load_source(rec, None, None).recordings, 1, rate_hz=5.0)
+    config = ReplayConfig(server.url, speed=20.0, max_paths=max_paths)
+    counts: list[int] = []
+
+    def on_answer(_plan: Any, _scene: Any, answer: Any) -> None:
+        assert answer.status == 200
+        counts.extend(len(o["predicted_paths"]) for o in answer.body["objects"])
+
+    result = asyncio.run(run_replay(plans, config, on_answer=on_answer))
+    assert result.sessions[0].accuracy.count > 0  # the most probable path is still scored
+    # young tracks get one kinematic path; the network's answers have 9 modes
+    assert counts and max(counts) == (9 if max_paths is None else max_paths)
+
+
 def test_user_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     rec = write_recording(tmp_path / "rec.parquet", seconds=2.0, lanes=1, per_lane=1)
     assert main(["replay", str(tmp_path / "none.parquet"), "--url", "http://x"]) == 2
@@ -63,6 +88,7 @@ def test_user_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[
         (["--timeout", "0"], "timeout"),  # every request failed, blamed on the service
         (["--duration", "nan"], "duration"),
         (["--offset", "-5"], "offset"),
+        (["--max-paths", "0"], "max paths"),
         (["--url", "http://127.0.0.1:99999"], "port 99999"),  # an OverflowError group
         (["--url", "http://[::1"], "not a valid URL"),
     ]:
