@@ -1,8 +1,9 @@
 """Start a real ``citf serve`` process for the service benchmarks and wait until ready;
-the benchmarks' scene."""
+the benchmarks' scene and options."""
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -26,6 +27,15 @@ def snapshot(session_id: str, t: float) -> dict:
             for i in range(N_VEHICLES)
         ],
     }  # fmt: skip
+
+
+def paths_arg(text: str) -> int | None:
+    """A ``--max-paths`` value: "all" (None) or a count >= 1."""
+    if text == "all":
+        return None
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"'all' or a count >= 1, not {text!r}")
+    return int(text)
 
 
 def serve(model: Path, port: int, **settings: str) -> subprocess.Popen:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _server import serve  # bench/ is on sys.path when run as a script
+from _server import paths_arg, serve  # bench/ is on sys.path when run as a script
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from service.client import Recording, ReplayConfig, run_replay, summarize
@@ -98,15 +98,6 @@ async def cell(
         "targets_s": predicted / s.wall_s, "server_cores": server_s / result.wall_s,
         "client_cores": client_s / result.wall_s, **s.latency_ms,
     }  # fmt: skip
-
-
-def paths_arg(text: str) -> int | None:
-    """``--max-paths`` value: "all" (None) or a count >= 1."""
-    if text == "all":
-        return None
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"'all' or a count >= 1, not {text!r}")
-    return int(text)
 
 
 def machine() -> str:

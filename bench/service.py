@@ -5,6 +5,7 @@
                                       [--reads timing whole]
                                       [--runtimes torchscript onnx] [--threads 1 2]
                                       [--phases aligned spread] [--replicas 1 2]
+                                      [--max-paths all 3 1]
 
 Each session streams a 30-vehicle scene at 10 Hz (paced, 3 s warm-up so every vehicle has
 a full history, then ``--seconds`` measured); all 30 are predicted each time. Prints
@@ -23,7 +24,8 @@ that shares the server's cores.
 stacks would; ``aligned`` (the default) sends every session's snapshot at the same moment,
 the worst case. ``--replicas N`` (N > 1) runs N servers behind Debian's nginx with
 docker/nginx's configuration (sessions hashed to replicas by ``X-Session-Id``, as deployed),
-the client sending to nginx.
+the client sending to nginx. ``--max-paths K`` asks for each object's K most probable
+paths (``all``: every path, the default), which the server renders fewer of.
 
 The client runs on the same two cores as the server, so what it costs is taken from the
 server: ``raw`` is a minimal HTTP/1.1 keep-alive client on asyncio streams (one
@@ -36,6 +38,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import itertools
 import socket
 import subprocess
 import sys
@@ -48,7 +51,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import orjson
-from _server import N_VEHICLES, serve, snapshot  # bench/ is on sys.path when run as a script
+from _server import N_VEHICLES, paths_arg, serve, snapshot  # bench/ is on sys.path
 
 HZ, WARMUP_S = 10.0, 3.1
 
@@ -87,14 +90,21 @@ class RawConnection:
 
 
 async def run_session(
-    post: Post, sid: str, seconds: float, out: list, whole: bool, phase_s: float = 0.0
+    post: Post,
+    sid: str,
+    seconds: float,
+    out: list,
+    whole: bool,
+    phase_s: float = 0.0,
+    options: dict | None = None,
 ) -> None:
+    """Stream the scene at 10 Hz; ``options``: extra request fields (``max_paths``)."""
     start = time.perf_counter() + phase_s
     n_warm, n_total = round(WARMUP_S * HZ), round((WARMUP_S + seconds) * HZ)
     checked = False  # the session's first measured answer is parsed whole and checked
     for f in range(n_total):
         await asyncio.sleep(max(0.0, start + f / HZ - time.perf_counter()))
-        body = orjson.dumps(snapshot(sid, f / HZ))
+        body = orjson.dumps({**snapshot(sid, f / HZ), **(options or {})})
         sent = time.perf_counter()
         try:
             content = await post(body)
@@ -125,18 +135,26 @@ def response_timing(content: bytes, check: bool = False) -> dict:
 
 
 async def measure(
-    port: int, sessions: int, seconds: float, client: str, whole: bool, spread: bool
+    port: int,
+    sessions: int,
+    seconds: float,
+    client: str,
+    whole: bool,
+    spread: bool,
+    max_paths: int | None = None,
 ) -> np.ndarray:
     out: list = []
+    options = {} if max_paths is None else {"max_paths": max_paths}
     kind = f"{client}-{'whole' if whole else 'timing'}-{'spread' if spread else 'aligned'}"
-    sids = [f"{kind}-{sessions}-{i}" for i in range(sessions)]  # a server's rows each their own
+    kind += f"-{max_paths or 'all'}-{time.monotonic_ns()}"  # a fresh session each cell
+    sids = [f"{kind}-{sessions}-{i}" for i in range(sessions)]
     phases = [i / (sessions * HZ) if spread else 0.0 for i in range(sessions)]
     if client == "raw":
         conns = [RawConnection(*await asyncio.open_connection("127.0.0.1", port), s) for s in sids]
         try:
             runs = zip(conns, sids, phases, strict=True)
             await asyncio.gather(
-                *(run_session(rc.post, s, seconds, out, whole, ph) for rc, s, ph in runs)
+                *(run_session(rc.post, s, seconds, out, whole, ph, options) for rc, s, ph in runs)
             )
         finally:
             for rc in conns:
@@ -159,7 +177,7 @@ async def measure(
 
         timed = zip(sids, phases, strict=True)
         await asyncio.gather(
-            *(run_session(poster(s), s, seconds, out, whole, ph) for s, ph in timed)
+            *(run_session(poster(s), s, seconds, out, whole, ph, options) for s, ph in timed)
         )
     return np.array(out)
 
@@ -184,6 +202,7 @@ def main() -> None:
     p.add_argument("--threads", type=int, nargs="+", default=[1], help="CITF_TORCH_THREADS")
     p.add_argument("--phases", nargs="+", default=["aligned"], choices=["aligned", "spread"])
     p.add_argument("--replicas", type=int, nargs="+", default=[1], help="servers behind nginx")
+    p.add_argument("--max-paths", type=paths_arg, nargs="+", default=[None])
     args = p.parse_args()
     model = args.model
     if not (model / "manifest.json").is_file():
@@ -193,13 +212,14 @@ def main() -> None:
             check=True,
         )
         print(f"{args.model} absent: benchmarking an untrained export (same architecture)")
-    print("| replicas | runtime | threads | client | reads | phases | parts | sessions | requests "
+    print("| replicas | runtime | threads | client | reads | paths | phases | parts | sessions "
+          "| requests "
           "| refused (503) | e2e p50 / p90 / p99 ms "
           "| e2e p50 ms at ticks / between | features p50 / p99 ms "
           "| model p50 / p99 ms (requests that ran it) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     onnx = (model / "model.onnx").is_file()
-    rows = Rows(args.sessions, args.seconds, args.clients, args.reads, args.phases)
+    rows = Rows(args.sessions, args.seconds, args.clients, args.reads, args.phases, args.max_paths)
     for replicas in args.replicas:
         for parts in args.parts:
             for threads in args.threads:
@@ -223,13 +243,15 @@ class ServerConfig:
 
 @dataclass(frozen=True)
 class Rows:
-    """What each server is measured with: a row per client, reads, phases and sessions."""
+    """What each server is measured with: a row per client, reads, paths, phases and
+    sessions."""
 
     sessions: list[int]
     seconds: float
     clients: list[str]
     reads: list[str]
     phases: list[str]
+    paths: list[int | None]
 
 
 def bench_server(model: Path, config: ServerConfig, rows: Rows) -> None:
@@ -242,16 +264,17 @@ def bench_server(model: Path, config: ServerConfig, rows: Rows) -> None:
     with contextlib.ExitStack() as stack:
         port = stack.enter_context(_servers(model, config.replicas, settings))
         for client in rows.clients:
-            for read in rows.reads:
+            for read, k in itertools.product(rows.reads, rows.paths):
                 for phases in rows.phases:
                     for n in rows.sessions:
                         spread = phases == "spread"
                         got = asyncio.run(
-                            measure(port, n, rows.seconds, client, read == "whole", spread)
+                            measure(port, n, rows.seconds, client, read == "whole", spread, k)
                         )
                         head = (
                             f"| {config.replicas} | {config.runtime} | {config.threads} | "
-                            f"{client} | {read} | {phases} | {config.parts} | {n} | "
+                            f"{client} | {read} | {k or 'all'} | {phases} | {config.parts} | "
+                            f"{n} | "
                         )
                         print(head + _row(got), flush=True)
 
