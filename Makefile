@@ -250,6 +250,18 @@ cv-screens-speed: cv-lanes-data
 			|| exit 1; \
 	done
 
+# The rank 4 (the one speed screen that kept the accuracy on folds 1 and 3) on all five
+# folds, paired with the shipped recipe's five (docs/results.md: not adopted).
+.PHONY: cv-k4-folds
+cv-k4-folds: cv-lanes-data
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) --recipe $(DEFAULT_RECIPE) --out $(DEFAULT_RUN) \
+		--jobs 2
+	$(BIN)/citf cv --protocol $(LANES_PROTOCOL) \
+		--recipe configs/cv/screen/i80-C-short-lanes2-ahead3-k12-6ep-last-k4.json \
+		--out $(DEFAULT_RUN)-k4 --jobs 2
+	$(BIN)/citf cv --protocol $(DEFAULT_PROTOCOL) --compare $(DEFAULT_RUN)-k4 $(DEFAULT_RUN) \
+		--out $(RUNS)/cv/k4-vs-shipped-5f.json
+
 # The paper's missing-data sets (3, 5, 8 history frames dropped and refilled) under the
 # protocol: F's and Model C's fold models scored again on them (minutes each; CV reads
 # only the current step, which no set drops, so its row is the same).
