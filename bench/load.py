@@ -14,9 +14,9 @@ session that falls behind stops after ``--seconds`` of wall time (achieved < off
 ``--max-paths`` asks for the K most probable paths of each object (``all``: every path),
 which shrinks what the server renders and the client parses. The server's and this
 client's CPU over the measured seconds are columns too (cores busy on average): on 2
-cores the client competes with the server for them. Prints a markdown
-table and the machine; without ``--model`` an untrained model is exported to a
-temporary directory (the architecture, hence the cost, is the default model's).
+cores the client competes with the server for them. Prints a markdown table and the
+machine; without ``--model`` an untrained model is exported to a temporary directory (the
+architecture, hence the cost, is the default model's).
 """
 
 from __future__ import annotations
@@ -138,8 +138,8 @@ def main() -> None:
                     for n in args.sessions:
                         for k in args.max_paths:
                             rows.append(asyncio.run(cell(url, proc.pid, n, r, v, args.seconds, k)))
-                            print(f"done {n} sessions x {r:g} Hz x {v} vehicles, {k} paths",
-                                  file=sys.stderr)  # fmt: skip
+                            print(f"done {n} sessions x {r:g} Hz x {v} vehicles, "
+                                  f"{k or 'all'} paths", file=sys.stderr)  # fmt: skip
         finally:
             proc.terminate()
             proc.wait(timeout=20)
