@@ -56,9 +56,7 @@ def onnx_form(model_dir: Path, threads: int, spin: bool, history_steps: int) -> 
     """model.onnx in a session of ``threads`` intra-op threads, spinning or not."""
     import onnxruntime
 
-    options = session_options(threads)  # threads spin: the service's setting
-    if not spin:
-        options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    options = session_options(threads, spin)
     file = str(model_dir / ONNX_FILE)
     session = onnxruntime.InferenceSession(file, options, providers=["CPUExecutionProvider"])
     return OnnxModel(session, history_steps)

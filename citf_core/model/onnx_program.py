@@ -88,9 +88,10 @@ def _quiet_registry() -> Iterator[None]:
         logger.setLevel(level)
 
 
-def session_options(threads: int) -> onnxruntime.SessionOptions:
+def session_options(threads: int, spin: bool = True) -> onnxruntime.SessionOptions:
     """ONNX Runtime options for ``threads`` intra-op threads, operators run one after the
-    other, every graph optimisation on."""
+    other, every graph optimisation on; ``spin=False`` lets the threads sleep between
+    operators (benchmarks only)."""
     import onnxruntime
 
     options = onnxruntime.SessionOptions()
@@ -100,7 +101,7 @@ def session_options(threads: int) -> onnxruntime.SessionOptions:
     options.graph_optimization_level = onnxruntime.GraphOptimizationLevel.ORT_ENABLE_ALL
     # spinning between operators keeps the pool's threads awake through a forward, which
     # made the service's forward faster (docs/performance.md)
-    options.add_session_config_entry("session.intra_op.allow_spinning", "1")
+    options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
     options.log_severity_level = 3  # errors only: the optimiser's notes are not for users
     return options
 

@@ -13,7 +13,7 @@ import torch
 
 from citf_core.model import build_model, export_model, load_exported
 from citf_core.model.integrity import OUTPUT_FIELDS
-from citf_core.model.onnx_program import ONNX_FILE
+from citf_core.model.onnx_program import ONNX_FILE, session_options
 from citf_core.sampling.config import SamplerConfig
 from citf_core.sampling.scene import build_scene
 from citf_core.scene import concat_scenes
@@ -124,3 +124,9 @@ def test_every_form_takes_the_samplers_neighbour_count(tmp_path: Path) -> None:
     assert batch.neighbors.shape[1] == 12
     forms = [load_exported(out, runtime=r) for r in ("torchscript", "export", "onnx")]
     assert all(_close(forms[0].predict(batch), f.predict(batch)) for f in forms[1:])
+
+
+def test_the_threads_spin_unless_told_not_to() -> None:
+    key = "session.intra_op.allow_spinning"
+    assert session_options(2).get_session_config_entry(key) == "1"  # the service's setting
+    assert session_options(2, spin=False).get_session_config_entry(key) == "0"
