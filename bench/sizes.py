@@ -19,6 +19,7 @@ MFLOP of one forward. Weights do not change the cost, so untrained models measur
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -39,7 +40,12 @@ from citf_core.sampling.shards import load_all_splits
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--variants", nargs="+", default=["", "decoder_dim=64", "decoder_dim=48"])
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        type=_overrides,
+        default=[{}, {"decoder_dim": 64}, {"decoder_dim": 48}],
+    )
     parser.add_argument("--ablation", default="C")
     parser.add_argument("--model", type=Path, default=Path("models/citf-default"))
     parser.add_argument("--samples", type=Path, default=Path("data/cv/us101"))
@@ -56,8 +62,8 @@ def main() -> None:
     eager: dict[str, torch.nn.Module] = {}
     for i, variant in enumerate(args.variants):
         torch.manual_seed(0)
-        name = variant or "default"
-        config = CITFConfig.ablation(args.ablation, **_overrides(variant))
+        name = ",".join(f"{k}={v}" for k, v in variant.items()) or "default"
+        config = CITFConfig.ablation(args.ablation, **variant)
         eager[name] = build_model("citf-scene", config.to_dict()).eval()
         out = export_model(eager[name], folder / str(i), summary, onnx=True)
         forms[f"{name}, 2 parts"] = (
@@ -75,9 +81,16 @@ def main() -> None:
 
 
 def _overrides(variant: str) -> dict[str, int]:
-    """A variant's fields: "a=1,b=2" gives {"a": 1, "b": 2}, the empty string none."""
-    pairs = [item.split("=", 1) for item in variant.split(",") if item]
-    return {key.strip(): int(value) for key, value in pairs}
+    """A variant's fields: "a=1,b=2" gives {"a": 1, "b": 2}, the empty string none; an
+    item that is not FIELD=INTEGER of CITFConfig is argparse's one-line error."""
+    fields = {f.name for f in dataclasses.fields(CITFConfig)}
+    out = {}
+    for item in filter(None, variant.split(",")):
+        key, _, value = (part.strip() for part in item.partition("="))
+        if key not in fields or not value.lstrip("-").isdigit():
+            raise argparse.ArgumentTypeError(f"{item!r} is not FIELD=INTEGER of CITFConfig")
+        out[key] = int(value)
+    return out
 
 
 if __name__ == "__main__":
